@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'hexa_cnc'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='hexa developers',
+    maintainer_email='hexa@example.com',
+    description='CNC control: set-point interpolators, the path follower and the axis servos, and their nodes.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'path_follower = hexa_cnc.path_follower_node:main',
+            'servo = hexa_cnc.servo_node:main',
+        ],
+    },
+)

@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+package_name = 'hexa_eval'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='hexa developers',
+    maintainer_email='hexa@example.com',
+    description='Measurement and experiments: surface-finish metrics, the in-process simulator, the node graph launcher, recorder and bag analysis, sweeps and reports, and the hexa command.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'evaluator = hexa_eval.evaluator_node:main',
+            'recorder = hexa_eval.recorder_node:main',
+            'hexa = hexa_eval.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,125 @@
+"""Inverse kinematics of the 6-6 platform, vectorized over stacks of poses (paper §2.3-2.4).
+
+A pose is the tool point C (``position_mm``, (n, 3), base frame) and the platform
+rotation R ((n, 3, 3), platform frame to base frame). Leg i runs from A_i (base) to
+B_i = C + R b_i, so l_i = ||C + R b_i - A_i|| (eq. 2-3). Rates use the platform twist
+(v, omega) and its derivative (a, alpha), all in the base frame.
+
+Rotations may be given as scipy ``Rotation``, one (3, 3) matrix, (n, 3, 3) matrices,
+or rotation vectors (n, 3) in radians through :func:`rotation_matrices`.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hexa_plant.config import Machine
+
+
+def rotation_matrices(rotation, n: int | None = None) -> np.ndarray:
+    """(n, 3, 3) float matrices from a Rotation, (3, 3), (n, 3, 3) or rotation vectors (n, 3)/(3,)."""
+    if isinstance(rotation, Rotation):
+        mats = rotation.as_matrix()
+    else:
+        arr = np.asarray(rotation, dtype=float)
+        if arr.shape[-2:] == (3, 3):
+            mats = arr
+        elif arr.shape[-1] == 3 and arr.ndim <= 2:
+            mats = Rotation.from_rotvec(arr.reshape(-1, 3)).as_matrix()
+        else:
+            raise ValueError(f'cannot read a rotation from an array of shape {arr.shape}')
+    mats = mats.reshape(-1, 3, 3)
+    if n is not None and mats.shape[0] == 1 and n != 1:
+        mats = np.broadcast_to(mats, (n, 3, 3))
+    return mats
+
+
+def _pose(position_mm, rotation):
+    p = np.asarray(position_mm, dtype=float).reshape(-1, 3)
+    R = rotation_matrices(rotation, p.shape[0])
+    if R.shape[0] != p.shape[0]:
+        if p.shape[0] == 1:
+            p = np.broadcast_to(p, (R.shape[0], 3))
+        else:
+            raise ValueError(f'{p.shape[0]} positions but {R.shape[0]} rotations')
+    return p, R
+
+
+def platform_points(machine: Machine, position_mm, rotation) -> np.ndarray:
+    """B_i in the base frame, (n, 6, 3) (eq. 1)."""
+    p, R = _pose(position_mm, rotation)
+    return p[:, None, :] + np.einsum('nij,kj->nki', R, machine.platform_mm)
+
+
+def leg_vectors(machine: Machine, position_mm, rotation) -> np.ndarray:
+    """Vectors A_i -> B_i in the base frame, (n, 6, 3) (eq. 2)."""
+    return platform_points(machine, position_mm, rotation) - machine.base_mm
+
+
+def ikp(machine: Machine, position_mm, rotation) -> np.ndarray:
+    """Leg lengths (n, 6) in mm (eq. 3)."""
+    return np.linalg.norm(leg_vectors(machine, position_mm, rotation), axis=-1)
+
+
+def ikp_jacobian(machine: Machine, position_mm, rotation) -> np.ndarray:
+    """d l / d [v, omega], (n, 6, 6): row i is [n_i, (R b_i) x n_i] with n_i the unit leg vector.
+
+    Follows from l_dot_i = n_i . (v + omega x R b_i).
+    """
+    p, R = _pose(position_mm, rotation)
+    rb = np.einsum('nij,kj->nki', R, machine.platform_mm)
+    legs = p[:, None, :] + rb - machine.base_mm
+    unit = legs / np.linalg.norm(legs, axis=-1, keepdims=True)
+    return np.concatenate([unit, np.cross(rb, unit)], axis=-1)
+
+
+def leg_rates(machine: Machine, position_mm, rotation, velocity_mm_s, omega_rad_s,
+              accel_mm_s2=None, alpha_rad_s2=None):
+    """Leg velocities (n, 6) and, given the twist derivative, accelerations (n, 6) (or None).
+
+    With L = C + R b - A: L' = v + w x Rb, L'' = a + alpha x Rb + w x (w x Rb), and from
+    l^2 = L.L: l' = L.L'/l, l'' = (L'.L' + L.L'' - l'^2)/l.
+    """
+    p, R = _pose(position_mm, rotation)
+    n = p.shape[0]
+    v = np.broadcast_to(np.asarray(velocity_mm_s, dtype=float).reshape(-1, 3), (n, 3))
+    w = np.broadcast_to(np.asarray(omega_rad_s, dtype=float).reshape(-1, 3), (n, 3))
+    rb = np.einsum('nij,kj->nki', R, machine.platform_mm)
+    legs = p[:, None, :] + rb - machine.base_mm
+    length = np.linalg.norm(legs, axis=-1)
+    w_rb = np.cross(w[:, None, :], rb)
+    dlegs = v[:, None, :] + w_rb
+    ldot = np.einsum('nki,nki->nk', legs, dlegs) / length
+    if accel_mm_s2 is None and alpha_rad_s2 is None:
+        return ldot, None
+    a = np.broadcast_to(np.asarray(0.0 if accel_mm_s2 is None else accel_mm_s2, dtype=float).reshape(-1, 3), (n, 3))
+    al = np.broadcast_to(np.asarray(0.0 if alpha_rad_s2 is None else alpha_rad_s2, dtype=float).reshape(-1, 3),
+                         (n, 3))
+    ddlegs = a[:, None, :] + np.cross(al[:, None, :], rb) + np.cross(w[:, None, :], w_rb)
+    lddot = (np.einsum('nki,nki->nk', dlegs, dlegs) + np.einsum('nki,nki->nk', legs, ddlegs) - ldot**2) / length
+    return ldot, lddot
+
+
+def joint_angles(machine: Machine, position_mm, rotation):
+    """Angles (rad) between each leg and its joint's reference axis: (base (n, 6), platform (n, 6)).
+
+    The base joints' axis is the base +z; the platform joints' axis is the platform +z (R[:, :, 2]).
+    Both measure the leg direction A -> B, so a vertical leg under a level platform reads 0 at both.
+    """
+    p, R = _pose(position_mm, rotation)
+    legs = leg_vectors(machine, p, R)
+    unit = legs / np.linalg.norm(legs, axis=-1, keepdims=True)
+    base = np.arccos(np.clip(unit[..., 2], -1.0, 1.0))
+    plat = np.arccos(np.clip(np.einsum('nki,ni->nk', unit, R[:, :, 2]), -1.0, 1.0))
+    return base, plat
+
+
+def quaternions_from_matrices(R) -> np.ndarray:
+    """(n, 4) unit quaternions (x, y, z, w), w >= 0: what geometry_msgs/Pose carries."""
+    q = Rotation.from_matrix(np.asarray(R, dtype=float).reshape(-1, 3, 3)).as_quat()
+    return np.where(q[:, 3:4] < 0, -q, q)
+
+
+def matrices_from_quaternions(q) -> np.ndarray:
+    """(n, 3, 3) rotation matrices from (n, 4) quaternions (x, y, z, w)."""
+    return Rotation.from_quat(np.asarray(q, dtype=float).reshape(-1, 4)).as_matrix()

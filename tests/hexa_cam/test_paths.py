@@ -1,0 +1,320 @@
+"""Nominal path functions: constant feedrate, derivatives, durations (paper §3.3), deviation (§4.3-4.4)."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from numpy.testing import assert_allclose
+from scipy.optimize import minimize_scalar
+
+from hexa_cam.paths import (Arc, Circle, Helix, Line, PathError, Segment,
+                            segment_from_document)
+
+F = 500.0  # mm/s (30 m/min)
+PAPER_ARC = dict(start_mm=[100.0, 600.0, 700.0], end_mm=[-400.0, 100.0, 700.0], center_mm=[100.0, 100.0, 700.0])
+SPEED_RTOL = 1e-9
+# central differences with h = 1e-5 tau: truncation ~ h^2 |P'''| / 6, round-off ~ eps |P| / h
+FD_RTOL = 1e-6
+FD_STEP = 1e-5
+
+
+def coords(lo=-1000.0, hi=1000.0):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+points = st.tuples(coords(), coords(), coords()).map(np.array)
+
+
+def check_feed_and_derivatives(seg: Segment, feed=None, n=201):
+    """||V|| = F on the whole segment; V and A match central finite differences of P and V."""
+    feed = seg.feed_mm_s if feed is None else feed
+    tau = seg.duration_s
+    u = np.linspace(0.0, tau, n)
+    assert_allclose(np.linalg.norm(seg.velocity(u), axis=1), feed, rtol=SPEED_RTOL, atol=0)
+    h = FD_STEP * tau
+    ui = u[1:-1]
+    v_fd = (seg.position(ui + h) - seg.position(ui - h)) / (2 * h)
+    a_fd = (seg.velocity(ui + h) - seg.velocity(ui - h)) / (2 * h)
+    v = seg.velocity(ui)
+    a = seg.acceleration(ui)
+    assert_allclose(v_fd, v, rtol=0, atol=FD_RTOL * feed)
+    scale = max(np.max(np.linalg.norm(a, axis=1)), feed / tau)
+    assert_allclose(a_fd, a, rtol=0, atol=FD_RTOL * scale)
+    # shapes: scalar -> (3,), (n,) -> (n,3)
+    assert seg.position(0.0).shape == (3,)
+    assert seg.velocity(u).shape == (n, 3)
+    assert_allclose(seg.position(0.0), seg.start_mm, atol=1e-9)
+    assert_allclose(seg.position(tau), seg.end_mm, atol=1e-9)
+    assert_allclose(seg.tangent_start(), seg.velocity(0.0) / feed, atol=1e-12)
+    assert_allclose(seg.tangent_end(), seg.velocity(tau) / feed, atol=1e-12)
+
+
+def brute_force_distance(seg: Segment, p, n_samples=20001):
+    """Independent oracle: dense sampling of the whole curve, refined by scipy's bounded minimisation
+    between the neighbours of the best sample."""
+    u = np.linspace(0.0, seg.duration_s, n_samples)
+    d2 = np.sum((seg.position(u) - p) ** 2, axis=1)
+    k = int(np.argmin(d2))
+    lo, hi = u[max(k - 1, 0)], u[min(k + 1, n_samples - 1)]
+    res = minimize_scalar(lambda s: float(np.sum((seg.position(s) - p) ** 2)), bounds=(lo, hi),
+                          method='bounded', options={'xatol': 1e-14})
+    return min(math.sqrt(res.fun), math.sqrt(d2[k]))
+
+
+def check_roundtrip(seg: Segment):
+    again = segment_from_document(seg.to_document())
+    assert type(again) is type(seg)
+    u = np.linspace(0.0, seg.duration_s, 7)
+    assert_allclose(again.position(u), seg.position(u), rtol=1e-12, atol=1e-9)
+    assert again.duration_s == pytest.approx(seg.duration_s, rel=1e-14)
+
+
+# ----------------------------------------------------------------------------------------------- lines
+
+def test_line_duration_eq19_and_eq20():
+    seg = Line([500.0, 20.0, 1200.0], [1500.0, 20.0, 1200.0], F)
+    assert seg.duration_s == pytest.approx(1000.0 / F, rel=1e-15)   # tau = ||P_d - P_f|| / F_r
+    assert_allclose(seg.position(seg.duration_s / 4), [750.0, 20.0, 1200.0], atol=1e-12)
+    assert seg.length_mm == pytest.approx(1000.0, rel=1e-15)
+    check_feed_and_derivatives(seg)
+    assert_allclose(seg.acceleration(np.array([0.0, 1.0])), 0.0, atol=0)
+    check_roundtrip(seg)
+
+
+@settings(max_examples=40, deadline=None)
+@given(points, points, st.floats(1.0, 2000.0))
+def test_line_feed_property(a, b, feed):
+    if np.linalg.norm(a - b) < 1e-3:
+        return
+    seg = Line(a, b, feed)
+    assert seg.duration_s == pytest.approx(np.linalg.norm(b - a) / feed, rel=1e-14)
+    check_feed_and_derivatives(seg, n=11)
+
+
+def test_line_zero_length_raises():
+    with pytest.raises(PathError, match="zero length"):
+        Line([1, 2, 3], [1, 2, 3], F)
+    with pytest.raises(PathError, match="feed_mm_s"):
+        Line([0, 0, 0], [1, 0, 0], 0.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(points, points, st.lists(points, min_size=1, max_size=4))
+def test_line_distance_eq46_against_brute_force(a, b, pts):
+    if np.linalg.norm(a - b) < 1.0:
+        return
+    seg = Line(a, b, F)
+    p = np.array(pts)
+    dist, u = seg.distance(p)
+    for i in range(len(p)):
+        assert dist[i] == pytest.approx(brute_force_distance(seg, p[i]), abs=1e-6)
+    assert_allclose(np.linalg.norm(seg.position(u) - p, axis=1), dist, atol=1e-9)
+    dn, un = seg.distance_numerical(p)
+    assert_allclose(dn, dist, atol=1e-6)
+
+
+def test_line_distance_values():
+    seg = Line([0.0, 0.0, 0.0], [100.0, 0.0, 0.0], 100.0)
+    dist, u = seg.distance([[50.0, 3.0, 4.0], [-3.0, 4.0, 0.0], [110.0, 0.0, 0.0], [20.0, 1e-9, 0.0]])
+    assert_allclose(dist, [5.0, 5.0, 10.0, 1e-9], rtol=1e-12)
+    assert_allclose(u, [0.5, 0.0, 1.0, 0.2], rtol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------ arcs
+
+def test_paper_arc_duration():
+    arc = Arc.from_center(**PAPER_ARC, feed_mm_s=F)
+    assert arc.duration_s == pytest.approx(math.pi / 2 * 500.0 / F, rel=1e-15)   # tau = phi r / F
+    assert arc.radius_mm == 500.0
+    assert arc.sweep_rad == pytest.approx(math.pi / 2, rel=1e-15)
+    assert_allclose(arc.start_mm, PAPER_ARC['start_mm'], atol=1e-12)
+    assert_allclose(arc.end_mm, PAPER_ARC['end_mm'], atol=1e-12)
+    # halfway: 45 deg beyond +y, i.e. towards -x
+    assert_allclose(arc.position(arc.duration_s / 2),
+                    [100.0 - 500.0 / math.sqrt(2), 100.0 + 500.0 / math.sqrt(2), 700.0], atol=1e-12)
+    check_feed_and_derivatives(arc)
+    check_roundtrip(arc)
+
+
+def test_paper_arc_all_constructors_agree():
+    ref = Arc.from_center(**PAPER_ARC, feed_mm_s=F)
+    same = [
+        Arc.from_sweep(PAPER_ARC['start_mm'], PAPER_ARC['center_mm'], math.pi / 2, F),
+        Arc.from_angles(PAPER_ARC['center_mm'], 500.0, math.pi / 2, math.pi, F),
+        Arc.from_radius(PAPER_ARC['start_mm'], PAPER_ARC['end_mm'], 500.0, F),
+        Arc(PAPER_ARC['center_mm'], 500.0, math.pi / 2, math.pi / 2, F),
+    ]
+    u = np.linspace(0.0, ref.duration_s, 9)
+    for arc in same:
+        assert arc.duration_s == pytest.approx(ref.duration_s, rel=1e-14)
+        assert_allclose(arc.position(u), ref.position(u), atol=1e-9)
+        assert_allclose(arc.velocity(u), ref.velocity(u), atol=1e-9)
+
+
+def test_arc_cw_and_r_form_signs():
+    s, e = [100.0, 600.0, 700.0], [-400.0, 100.0, 700.0]
+    cw = Arc.from_center(s, e, [100.0, 100.0, 700.0], F, clockwise=True)
+    assert cw.sweep_rad == pytest.approx(-1.5 * math.pi, rel=1e-14)
+    assert cw.duration_s == pytest.approx(1.5 * math.pi * 500.0 / F, rel=1e-14)
+    # cw from +y goes towards +x first
+    assert cw.velocity(0.0)[0] == pytest.approx(F, rel=1e-12)
+    # R form: +R short arc, -R long arc; centres on either side of the chord
+    short_ccw = Arc.from_radius(s, e, 500.0, F)
+    long_ccw = Arc.from_radius(s, e, -500.0, F)
+    short_cw = Arc.from_radius(s, e, 500.0, F, clockwise=True)
+    long_cw = Arc.from_radius(s, e, -500.0, F, clockwise=True)
+    assert_allclose(short_ccw.center_mm, [100.0, 100.0, 700.0], atol=1e-9)
+    assert_allclose(long_ccw.center_mm, [-400.0, 600.0, 700.0], atol=1e-9)
+    assert_allclose(short_cw.center_mm, [-400.0, 600.0, 700.0], atol=1e-9)
+    assert_allclose(long_cw.center_mm, [100.0, 100.0, 700.0], atol=1e-9)
+    assert_allclose([short_ccw.sweep_rad, long_ccw.sweep_rad, short_cw.sweep_rad, long_cw.sweep_rad],
+                    [math.pi / 2, 1.5 * math.pi, -math.pi / 2, -1.5 * math.pi], rtol=1e-12)
+    for arc in (short_ccw, long_ccw, short_cw, long_cw):
+        assert_allclose(arc.end_mm, e, atol=1e-9)
+    with pytest.raises(PathError, match="smaller than half the chord"):
+        Arc.from_radius(s, e, 300.0, F)
+
+
+def test_from_center_end_off_circle_raises():
+    with pytest.raises(PathError, match=r"0\.5 mm off the circle of radius 500"):
+        Arc.from_center([100.0, 600.0, 700.0], [-400.5, 100.0, 700.0], [100.0, 100.0, 700.0], F)
+    # within tolerance: accepted, ends exactly on the circle
+    arc = Arc.from_center([100.0, 600.0, 700.0], [-400.001, 100.0, 700.0], [100.0, 100.0, 700.0], F)
+    assert np.linalg.norm(arc.end_mm - [100.0, 100.0, 700.0]) == pytest.approx(500.0, rel=1e-14)
+
+
+@pytest.mark.parametrize('plane, normal', [('xy', 2), ('zx', 1), ('yz', 0)])
+def test_arc_planes_ccw_about_normal(plane, normal):
+    c = np.array([10.0, 20.0, 30.0])
+    arc = Arc(c, 50.0, 0.3, 2.0, F, plane=plane)
+    u = np.linspace(0.0, arc.duration_s, 11)
+    p = arc.position(u)
+    assert_allclose(p[:, normal], c[normal], atol=1e-12)                 # stays in the plane
+    r = p - c
+    omega = np.cross(r, arc.velocity(u)) / 50.0 ** 2                      # r x v / r^2 = angular velocity
+    expected = np.zeros(3)
+    expected[normal] = arc.omega_rad_s
+    assert arc.omega_rad_s > 0
+    assert_allclose(omega, np.broadcast_to(expected, omega.shape), atol=1e-12)
+    check_feed_and_derivatives(arc)
+    # from_center through the same points agrees, for both directions
+    for cw in (False, True):
+        a2 = Arc(c, 50.0, 0.3, -2.0 if cw else 2.0, F, plane=plane)
+        b2 = Arc.from_center(a2.start_mm, a2.end_mm, c, F, plane=plane, clockwise=cw)
+        assert b2.sweep_rad == pytest.approx(a2.sweep_rad, rel=1e-12)
+        assert_allclose(b2.position(u[:5]), a2.position(u[:5]), atol=1e-9)
+    check_roundtrip(arc)
+
+
+@settings(max_examples=40, deadline=None)
+@given(points, st.floats(0.5, 800.0), st.floats(-math.pi, math.pi), st.floats(0.05, 20.0),
+       st.booleans(), st.sampled_from(['xy', 'zx', 'yz']), st.floats(-300.0, 300.0))
+def test_arc_constructors_agree_property(c, r, a0, span, cw, plane, rise):
+    sweep = -span if cw else span
+    ref = Arc(c, r, a0, sweep, F, plane=plane, rise_mm=rise)
+    assert ref.duration_s == pytest.approx(math.hypot(r * span, rise) / F, rel=1e-14)
+    check_feed_and_derivatives(ref, n=21)
+    u = np.linspace(0.0, ref.duration_s, 13)
+    turns = int(span // (2 * math.pi))
+    if abs(span - 2 * math.pi * round(span / (2 * math.pi))) > 1e-6:   # end angle unambiguous
+        fc = Arc.from_center(ref.start_mm, ref.end_mm, c, F, clockwise=cw, plane=plane, turns=turns)
+        assert fc.sweep_rad == pytest.approx(sweep, rel=1e-9)
+        assert_allclose(fc.position(u), ref.position(u), atol=1e-7 * (1 + r))
+    fs = Arc.from_sweep(ref.start_mm, c, sweep, F, plane=plane, rise_mm=rise)
+    assert_allclose(fs.position(u), ref.position(u), atol=1e-9 * (1 + r))
+    if rise == 0.0:
+        fa = Arc.from_angles(c, r, a0, a0 + sweep, F, clockwise=cw, plane=plane)
+        assert_allclose(fa.position(u), ref.position(u), atol=1e-9 * (1 + r))
+
+
+def test_arc_sweeps_beyond_two_pi():
+    c = [0.0, 0.0, 5.0]
+    arc = Arc.from_center([10.0, 0.0, 5.0], [0.0, 10.0, 5.0], c, F, turns=1)
+    assert arc.sweep_rad == pytest.approx(2.5 * math.pi, rel=1e-14)
+    assert arc.duration_s == pytest.approx(2.5 * math.pi * 10.0 / F, rel=1e-14)
+    full = Arc.from_center([10.0, 0.0, 5.0], [10.0, 0.0, 5.0], c, F, clockwise=True, turns=1)
+    assert full.sweep_rad == pytest.approx(-4 * math.pi, rel=1e-14)
+    fa = Arc.from_angles(c, 10.0, 0.0, 3 * math.pi, F)
+    assert fa.sweep_rad == pytest.approx(3 * math.pi, rel=1e-14)
+    wrapped = Arc.from_angles(c, 10.0, math.pi / 2, 0.0, F)        # ccw from 90 to 0 deg: 270 deg
+    assert wrapped.sweep_rad == pytest.approx(1.5 * math.pi, rel=1e-14)
+    wrapped_cw = Arc.from_angles(c, 10.0, 0.0, math.pi / 2, F, clockwise=True)
+    assert wrapped_cw.sweep_rad == pytest.approx(-1.5 * math.pi, rel=1e-14)
+    check_feed_and_derivatives(arc)
+
+
+def test_helical_arc_from_center():
+    arc = Arc.from_center([10.0, 0.0, 0.0], [0.0, 10.0, 4.0], [0.0, 0.0, 99.0], F, turns=1)
+    assert arc.rise_mm == 4.0
+    assert arc.length_mm == pytest.approx(math.hypot(10.0 * 2.5 * math.pi, 4.0), rel=1e-14)
+    assert_allclose(arc.end_mm, [0.0, 10.0, 4.0], atol=1e-12)
+    check_feed_and_derivatives(arc)
+
+
+def test_circle_duration_eq21():
+    c = Circle([0.0, 0.0, 100.0], 25.0, 0.0, F, turns=3, clockwise=True, plane='zx')
+    omega = F / 25.0
+    assert c.duration_s == pytest.approx(2 * math.pi * 3 / omega, rel=1e-14)
+    assert_allclose(c.end_mm, c.start_mm, atol=1e-9)
+    assert c.omega_rad_s == pytest.approx(-omega, rel=1e-14)
+    check_feed_and_derivatives(c)
+    check_roundtrip(c)
+    c2 = Circle.from_start(c.start_mm, [0.0, 0.0, 100.0], F, turns=3, clockwise=True, plane='zx')
+    assert_allclose(c2.position(np.linspace(0, c.duration_s, 7)), c.position(np.linspace(0, c.duration_s, 7)),
+                    atol=1e-9)
+
+
+@pytest.mark.parametrize('axis', [(0.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.0, -1.0, 0.2)])
+def test_helix_feed_includes_rise(axis):
+    center = np.array([5.0, -3.0, 200.0])
+    h = Helix(center, [25.0, -3.0, 200.0], 4 * math.pi, 12.0, F, axis=axis)
+    n = np.asarray(axis) / np.linalg.norm(axis)
+    r = h.radius_mm
+    assert h.duration_s == pytest.approx(math.hypot(r * 4 * math.pi, 12.0) / F, rel=1e-14)
+    assert_allclose(h.end_mm - h.start_mm, 12.0 * n, atol=1e-9)   # two full turns: pure rise
+    u = np.linspace(0.0, h.duration_s, 50)
+    assert_allclose(h.velocity(u) @ n, 12.0 / h.duration_s, rtol=1e-12)   # constant axial speed
+    d = h.position(u) - center
+    radial = d - np.outer(d @ n, n)
+    assert_allclose(np.linalg.norm(radial, axis=1), r, rtol=1e-12)
+    check_feed_and_derivatives(h)
+    check_roundtrip(h)
+    assert_allclose(h.curvature(u), r / (r ** 2 + (12.0 / (4 * math.pi)) ** 2), rtol=1e-9)
+
+
+def test_arc_distance_closed_form_against_brute_force():
+    rng = np.random.default_rng(1)
+    arcs = [Arc.from_center(**PAPER_ARC, feed_mm_s=F),
+            Arc([0.0, 0.0, 0.0], 20.0, 1.0, -4.0, F, plane='zx'),
+            Arc([1.0, 2.0, 3.0], 5.0, -2.0, 8.0, F, plane='yz')]
+    for arc in arcs:
+        span = 2.0 * arc.radius_mm
+        p = arc.center_mm + rng.uniform(-span, span, (25, 3))
+        dist, u = arc.distance(p)
+        oracle = [brute_force_distance(arc, q) for q in p]
+        assert_allclose(dist, oracle, rtol=0, atol=1e-6)
+        assert_allclose(np.linalg.norm(arc.position(u) - p, axis=1), dist, atol=1e-9)
+        dn, _ = arc.distance_numerical(p)
+        assert_allclose(dn, dist, rtol=0, atol=1e-6)
+
+
+def test_arc_distance_values_and_turn_selection():
+    arc = Circle([0.0, 0.0, 0.0], 10.0, 0.0, 10.0, turns=2)          # 1 rad/s, tau = 4 pi
+    dist, u = arc.distance([[0.0, 12.0, 0.0], [0.0, 10.0, 3.0]], u_guess=[0.0, 8.0])
+    assert_allclose(dist, [2.0, 3.0], rtol=1e-13)
+    assert_allclose(u, [math.pi / 2, math.pi / 2 + 2 * math.pi], rtol=1e-13)
+    quarter = Arc([0.0, 0.0, 0.0], 10.0, 0.0, math.pi / 2, 10.0)
+    dist, u = quarter.distance([[10.0, -5.0, 0.0], [-5.0, 10.0, 0.0]])
+    assert_allclose(dist, [5.0, 5.0], rtol=1e-12)
+    assert_allclose(u, [0.0, quarter.duration_s], rtol=1e-12)
+
+
+def test_helix_numerical_distance_against_brute_force():
+    h = Helix([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], 3 * math.pi, 40.0, F, axis=(0.0, 1.0, 1.0))
+    rng = np.random.default_rng(2)
+    p = h.position(rng.uniform(0.0, h.duration_s, 15)) + rng.normal(0.0, 2.0, (15, 3))
+    dist, u = h.distance(p)
+    assert_allclose(dist, [brute_force_distance(h, q) for q in p], rtol=0, atol=1e-6)
+    # started from the true time of the noiseless point
+    dist2, _ = h.distance(p, u_guess=u)
+    assert_allclose(dist2, dist, atol=1e-9)

@@ -5,7 +5,7 @@ PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 WS := ros2_ws
-PKGS := hexa_plant hexa_cam hexa_cnc hexa_eval
+PKGS := hexa_ros hexa_plant hexa_cam hexa_cnc hexa_eval
 PKG_FILES := $(foreach p,$(PKGS),$(WS)/src/$(p)/setup.py $(WS)/src/$(p)/setup.cfg $(WS)/src/$(p)/package.xml)
 # Never leave loopback (see README, "Networking").
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST

@@ -10,6 +10,7 @@
   <exec_depend>hexa_plant</exec_depend>
   <exec_depend>hexa_cam</exec_depend>
   <exec_depend>hexa_cnc</exec_depend>
+  <exec_depend>hexa_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -1,0 +1,115 @@
+"""numpy <-> ROS messages, exact in both directions (float64 fields, integer-ns stamps).
+
+Units on the wire are the core's: millimetres, mm/s, radians (see docs/topics.md). Poses
+travel as quaternions; pose_from_msg applies the same scipy round trip the in-process
+runner applies (hexa_eval.runner), so the graph and `hexa sim` see identical floats.
+"""
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Duration as DurationMsg, Time as TimeMsg
+from geometry_msgs.msg import PoseStamped
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hexa_ros.lockstep import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
+
+LEG_NAMES = tuple(f'leg_{i}' for i in range(1, 7))
+BASE_FRAME = 'hexa_base'
+
+
+def time_msg(ns: int) -> TimeMsg:
+    sec, nanosec = ns_to_sec_nanosec(int(ns))
+    return TimeMsg(sec=sec, nanosec=nanosec)
+
+
+def time_ns(msg) -> int:
+    """ns of a builtin_interfaces Time or Duration."""
+    return stamp_to_ns(msg.sec, msg.nanosec)
+
+
+def duration_msg(ns: int) -> DurationMsg:
+    sec, nanosec = ns_to_sec_nanosec(int(ns))
+    return DurationMsg(sec=sec, nanosec=nanosec)
+
+
+def joint_state(stamp_ns: int, names, position, velocity=None, effort=None) -> JointState:
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(names)
+    msg.position = np.asarray(position, dtype=np.float64).ravel().tolist()
+    if velocity is not None:
+        msg.velocity = np.asarray(velocity, dtype=np.float64).ravel().tolist()
+    if effort is not None:
+        msg.effort = np.asarray(effort, dtype=np.float64).ravel().tolist()
+    return msg
+
+
+def joint_state_arrays(msg: JointState) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp ns, position (n,), velocity (n,) or empty)."""
+    return (time_ns(msg.header.stamp), np.asarray(msg.position, dtype=np.float64),
+            np.asarray(msg.velocity, dtype=np.float64))
+
+
+def pose_stamped(stamp_ns: int, position_mm, R, frame_id: str = BASE_FRAME) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.header.frame_id = frame_id
+    p = np.asarray(position_mm, dtype=np.float64).reshape(3)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
+    q = Rotation.from_matrix(np.asarray(R, dtype=np.float64).reshape(3, 3)).as_quat()  # x y z w
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    return msg
+
+
+def pose_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp ns, position_mm (3,), R (3,3)) — R via scipy from the quaternion."""
+    p = msg.pose.position
+    o = msg.pose.orientation
+    R = Rotation.from_quat([o.x, o.y, o.z, o.w]).as_matrix()
+    return time_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=np.float64), R
+
+
+def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None) -> JointTrajectory:
+    """JointTrajectory with time_from_start in exact ns; arrays (m, n_joints)."""
+    msg = JointTrajectory()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.joint_names = list(names)
+    pos = np.asarray(position, dtype=np.float64)
+    pos = pos.reshape(len(times_ns), -1)
+    vel = None if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(pos.shape)
+    acc = None if accel is None else np.asarray(accel, dtype=np.float64).reshape(pos.shape)
+    points = []
+    for j, t in enumerate(times_ns):
+        pt = JointTrajectoryPoint()
+        pt.positions = pos[j].tolist()
+        if vel is not None:
+            pt.velocities = vel[j].tolist()
+        if acc is not None:
+            pt.accelerations = acc[j].tolist()
+        pt.time_from_start = duration_msg(int(t))
+        points.append(pt)
+    msg.points = points
+    return msg
+
+
+def trajectory_arrays(msg: JointTrajectory) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(stamp ns, times ns (m,) int64, position (m,n), velocity (m,n), accel (m,n)); missing -> empty."""
+    n = len(msg.joint_names)
+    m = len(msg.points)
+    times = np.array([time_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
+
+    def stack(attr):
+        rows = [getattr(p, attr) for p in msg.points]
+        if m == 0 or any(len(r) != n for r in rows):
+            return np.empty((0, n))
+        return np.array([np.asarray(r, dtype=np.float64) for r in rows]).reshape(m, n)
+
+    return (time_ns(msg.header.stamp), times, stack('positions'), stack('velocities'),
+            stack('accelerations'))
+
+
+def seconds(ns) -> np.ndarray | float:
+    return np.asarray(ns, dtype=np.float64) / NS_PER_S

@@ -1,0 +1,213 @@
+"""Lock-step tick barrier helpers.
+
+Tick k is the instant t0 + k*T_s, in integer nanoseconds computed from k (never an
+accumulated float). Every message carries the stamp of the tick it belongs to. A node acts
+for tick k only when its timer has fired for k AND it holds every input stamped for k;
+nothing here ever hands out "the latest message" without its tick.
+
+The clock owner (the plant) advances /clock by exactly one T_s at a time, only after the
+barrier for the current tick is complete. rclpy's /clock subscription is best-effort,
+depth 1, and an rcl timer fires once when time jumps over several periods, so neither is
+trusted: the owner republishes the current tick while it waits (a lost /clock sample is
+repaired), and a node's timer callback marks *every* tick up to the clock's reading as
+fired (a skipped period is not lost). A stall is ended by a watchdog, never by a lost
+message.
+"""
+from __future__ import annotations
+
+import math
+import struct
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Hashable
+
+NS_PER_S = 1_000_000_000
+# ROS time 0 means "no /clock received yet", so simulated time starts at or after 1 s.
+MIN_START_NS = NS_PER_S
+# While waiting for a tick's inputs, the clock owner republishes /clock this often (wall).
+REPUBLISH_S = 0.05
+# A barrier that makes no progress for this long (wall seconds) is a stall.
+WATCHDOG_S = 5.0
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """Exact period in ns; periods are given in seconds with at most ns resolution."""
+    return int(round(seconds * NS_PER_S))
+
+
+@dataclass(frozen=True)
+class TickGrid:
+    """Tick index <-> stamp (ns). t0 is aligned to the follower block so T_p timers line up."""
+    T_s_ns: int
+    block_ticks: int = 1
+    t0_ns: int = 0
+
+    @classmethod
+    def from_periods(cls, T_s_s: float, block_ticks: int = 1) -> 'TickGrid':
+        T_s_ns = seconds_to_ns(T_s_s)
+        if T_s_ns <= 0 or block_ticks < 1:
+            raise ValueError(f'TickGrid: T_s {T_s_s!r} s and block of {block_ticks} ticks must be positive')
+        block_ns = T_s_ns * block_ticks
+        # Timers created before the first /clock start their phase at time 0, so t0 is
+        # a multiple of the block period: every timer then fires exactly on tick stamps.
+        t0_ns = math.ceil(MIN_START_NS / block_ns) * block_ns
+        return cls(T_s_ns=T_s_ns, block_ticks=block_ticks, t0_ns=t0_ns)
+
+    @property
+    def block_ns(self) -> int:
+        return self.T_s_ns * self.block_ticks
+
+    def stamp_ns(self, k: int) -> int:
+        return self.t0_ns + k * self.T_s_ns
+
+    def tick(self, stamp_ns: int) -> int:
+        """Exact inverse of stamp_ns; a stamp off the grid is a contract violation."""
+        k, rest = divmod(stamp_ns - self.t0_ns, self.T_s_ns)
+        if rest:
+            raise ValueError(f'stamp {stamp_ns} ns is not on the tick grid (t0 {self.t0_ns}, T_s {self.T_s_ns})')
+        return k
+
+    def ticks_reached(self, now_ns: int) -> int:
+        """Last tick whose instant is <= now (-1 before t0... and below for earlier times)."""
+        return (now_ns - self.t0_ns) // self.T_s_ns
+
+    def block_of(self, k: int) -> int:
+        return k // self.block_ticks
+
+
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    return sec * NS_PER_S + nanosec
+
+
+def ns_to_sec_nanosec(ns: int) -> tuple[int, int]:
+    return divmod(ns, NS_PER_S)
+
+
+_CDR_STAMP = struct.Struct('<iI')
+_CDR_STAMP_BE = struct.Struct('>iI')
+
+
+def raw_stamp_ns(data: bytes) -> int:
+    """Stamp of a serialized message whose first field is a Time (Header / Clock), from raw CDR.
+
+    CDR: 4-byte encapsulation header (byte 1 odd = little endian), then sec:int32, nanosec:uint32.
+    Lets monitors and the recorder read stamps without deserializing.
+    """
+    fmt = _CDR_STAMP if data[1] & 1 else _CDR_STAMP_BE
+    sec, nanosec = fmt.unpack_from(data, 4)
+    return stamp_to_ns(sec, nanosec)
+
+
+class Inbox:
+    """Inputs stamped per tick from a fixed set of sources; complete when all are in."""
+
+    def __init__(self, sources: list[Hashable]):
+        self.sources = frozenset(sources)
+        self._by_tick: dict[int, dict[Hashable, Any]] = {}
+
+    def put(self, tick: int, source: Hashable, value: Any) -> None:
+        if source not in self.sources:
+            raise KeyError(f'unknown source {source!r}')
+        self._by_tick.setdefault(tick, {})[source] = value
+
+    def has(self, tick: int) -> bool:
+        got = self._by_tick.get(tick)
+        return got is not None and len(got) == len(self.sources)
+
+    def missing(self, tick: int) -> list[Hashable]:
+        got = self._by_tick.get(tick, {})
+        return sorted((s for s in self.sources if s not in got), key=str)
+
+    def pop(self, tick: int) -> dict[Hashable, Any]:
+        return self._by_tick.pop(tick)
+
+    def __len__(self) -> int:
+        return len(self._by_tick)
+
+
+@dataclass
+class TickLoop:
+    """Per-node lock-step progress: acts for tick k when fired(k) and ready(k), in order.
+
+    fire(now_ns) is called from the node's timer: it marks every tick up to the clock's
+    reading as fired (covering periods an rcl timer skipped). pump() is called after any
+    input arrives and after fire(); it runs act(k) for each next tick that is both fired
+    and ready, and never skips one.
+    """
+    grid: TickGrid
+    ready: Callable[[int], bool]
+    act: Callable[[int], None]
+    first_tick: int = 0
+    last_tick: int | None = None          # inclusive; None = unbounded
+    fired_through: int = -(2 ** 62)
+    next_tick: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.next_tick = self.first_tick
+
+    @property
+    def finished(self) -> bool:
+        return self.last_tick is not None and self.next_tick > self.last_tick
+
+    def fire(self, now_ns: int) -> None:
+        self.fired_through = max(self.fired_through, self.grid.ticks_reached(now_ns))
+        self.pump()
+
+    def pump(self) -> None:
+        while (not self.finished and self.next_tick <= self.fired_through
+               and self.ready(self.next_tick)):
+            k = self.next_tick
+            self.next_tick += 1
+            self.act(k)
+
+
+class Stopwatch:
+    """Wall-clock progress tracker for watchdogs (monotonic)."""
+
+    def __init__(self) -> None:
+        self.last = time.monotonic()
+
+    def touch(self) -> None:
+        self.last = time.monotonic()
+
+    def idle_s(self) -> float:
+        return time.monotonic() - self.last
+
+
+class ClockOwner:
+    """Publishes /clock one tick at a time and republishes it while the barrier waits."""
+
+    def __init__(self, node, grid: TickGrid, qos, *, republish_s: float = REPUBLISH_S):
+        from rclpy.clock import Clock as RclClock, ClockType
+        from rosgraph_msgs.msg import Clock
+        self._msg_type = Clock
+        self.grid = grid
+        self.tick: int | None = None
+        self._pub = node.create_publisher(Clock, '/clock', qos)
+        self._since = Stopwatch()
+        self._timer = node.create_timer(republish_s, self._republish,
+                                        clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self._republish_s = republish_s
+
+    @property
+    def publisher(self):
+        return self._pub
+
+    def publish(self, k: int) -> None:
+        if self.tick is not None and k != self.tick + 1:
+            raise RuntimeError(f'/clock must advance one tick at a time ({self.tick} -> {k})')
+        self.tick = k
+        self._send()
+
+    def _send(self) -> None:
+        msg = self._msg_type()
+        msg.clock.sec, msg.clock.nanosec = ns_to_sec_nanosec(self.grid.stamp_ns(self.tick))
+        self._pub.publish(msg)
+        self._since.touch()
+
+    def _republish(self) -> None:
+        if self.tick is not None and self._since.idle_s() >= self._republish_s:
+            self._send()
+
+    def destroy(self, node) -> None:
+        node.destroy_timer(self._timer)

@@ -1,0 +1,70 @@
+"""The QoS of every hexa stream, written down once (docs/topics.md mirrors this table).
+
+- tables (task, nominal path, set-point table, run status, summary): published once,
+  reliable + transient_local so a node that starts late still receives them.
+- control streams (per-T_p set-point blocks, per-T_s commands, measurements, tool pose,
+  /clock in lock-step): reliable + transient_local + keep-last CONTROL_DEPTH. Reliable
+  because the lock-step barrier waits for every stamped sample; transient_local so a
+  sample published before a subscription has matched (start-up race) is still delivered;
+  deep history so observers that fall behind (recorder, evaluator) lose nothing.
+- observers (evaluator, recorder) read with reliable + transient_local + keep-all.
+- /clock: rclpy's TimeSource subscribes best-effort depth 1 (compatible with a reliable
+  writer). The barrier never relies on a /clock sample arriving: the clock owner
+  republishes the current tick while it waits, and every node derives the tick from the
+  stamps of its inputs.
+- realtime mode: volatile keep-last with a deadline of one period plus margin; deadline
+  events count missed cycles.
+"""
+from __future__ import annotations
+
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Enough history for an observer to fall several seconds of lock-step behind.
+CONTROL_DEPTH = 4096
+TABLE_DEPTH = 1
+STATUS_DEPTH = 16
+DIAGNOSTICS_DEPTH = 100
+REALTIME_DEPTH = 8
+# A realtime deadline tolerates this fraction of one period of lateness before counting a miss.
+DEADLINE_MARGIN = 0.5
+
+TABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=TABLE_DEPTH,
+                   reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+STATUS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATUS_DEPTH,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=CONTROL_DEPTH,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+CLOCK = CONTROL
+
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DIAGNOSTICS_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+
+def realtime_control(period_s: float) -> QoSProfile:
+    """Realtime stream: latest samples matter, a deadline of one period (+margin) counts misses."""
+    deadline_ns = int(round(period_s * (1.0 + DEADLINE_MARGIN) * 1e9))
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REALTIME_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE,
+                      deadline=Duration(nanoseconds=deadline_ns))
+
+
+def control(mode: str, period_s: float) -> QoSProfile:
+    """QoS of a control stream in the given timing mode ('lockstep' or 'realtime')."""
+    if mode == 'lockstep':
+        return CONTROL
+    if mode == 'realtime':
+        return realtime_control(period_s)
+    raise ValueError(f'mode: {mode!r} is not one of lockstep, realtime')

@@ -1,0 +1,45 @@
+import numpy as np
+from numpy.testing import assert_array_equal, assert_allclose
+from rclpy.serialization import deserialize_message, serialize_message
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from hexa_ros import conversions as c
+
+
+def roundtrip(msg):
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+def test_joint_state_round_trip_is_bit_exact():
+    rng = np.random.default_rng(3)
+    pos, vel = rng.normal(size=6) * 1e3, rng.normal(size=6)
+    stamp, p, v = c.joint_state_arrays(roundtrip(c.joint_state(1_234_567_890_123, c.LEG_NAMES, pos, vel)))
+    assert stamp == 1_234_567_890_123
+    assert_array_equal(p, pos)
+    assert_array_equal(v, vel)
+
+
+def test_trajectory_round_trip_is_bit_exact_with_ns_times():
+    rng = np.random.default_rng(4)
+    times = np.arange(10, dtype=np.int64) * 1_000_000 + 3
+    pos, vel, acc = (rng.normal(size=(10, 6)) for _ in range(3))
+    msg = roundtrip(c.trajectory(5, c.LEG_NAMES, times, pos, vel, acc))
+    stamp, t, p, v, a = c.trajectory_arrays(msg)
+    assert stamp == 5
+    assert_array_equal(t, times)
+    for got, want in ((p, pos), (v, vel), (a, acc)):
+        assert_array_equal(got, want)
+    _, _, _, v2, _ = c.trajectory_arrays(c.trajectory(0, ['a'], [0, 1], [[1.0], [2.0]]))
+    assert v2.shape == (0, 1)
+
+
+def test_pose_round_trip_matches_scipy_quaternion_round_trip():
+    R = Rotation.from_rotvec([0.1, -0.2, 0.3]).as_matrix()
+    pos = np.array([500.0, 20.0, 1200.123456789])
+    stamp, p, R2 = c.pose_arrays(roundtrip(c.pose_stamped(42, pos, R)))
+    assert stamp == 42
+    assert_array_equal(p, pos)
+    assert_array_equal(R2, Rotation.from_quat(Rotation.from_matrix(R).as_quat()).as_matrix())
+    assert_allclose(R2, R, atol=1e-15)

@@ -1,0 +1,237 @@
+"""Axis servos: the CNC's lower control level, one loop per actuated joint (paper §2.6, §3.8).
+
+Every servo is vectorized over axes (arrays (n_axes,)); a node that owns one axis uses
+n_axes = 1.  Each servo tick it receives the set-point and set-point velocity of that
+tick and the length measured by the axis sensor, and returns a ``ServoCommand``:
+
+* ``IdealServo`` (the paper's kinematic study): the axis is commanded straight to the
+  set-point; ``position_mm`` = set-point, ``velocity_mm_s`` = set-point velocity.
+* ``PidServo``: PID on the measured length with velocity feed-forward.  The output is a
+  VELOCITY command (mm/s) for an axis whose velocity loop (a first-order lag, modelled
+  by the plant, not here) follows it; ``position_mm`` repeats the set-point for
+  information only.
+
+Both keep following-error statistics e = set-point - measured over the ticks since the
+last ``reset()``: running max |e| and RMS per axis.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SERVO_MODES = ("ideal", "pid")
+
+
+class ServoError(ValueError):
+    """Bad servo parameter or input; the message is one line 'module: field: what'."""
+
+
+def _fail(field: str, what: str) -> ServoError:
+    return ServoError(f"{__name__}: {field}: {what}")
+
+
+def _number(name, value, *, positive=False, nonnegative=False, allow_none=False):
+    if value is None and allow_none:
+        return None
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise _fail(name, f"{value!r} is not a number") from None
+    if not np.isfinite(out):
+        raise _fail(name, f"must be finite, got {out!r}")
+    if positive and out <= 0.0:
+        raise _fail(name, f"must be > 0, got {out!r}")
+    if nonnegative and out < 0.0:
+        raise _fail(name, f"must be >= 0, got {out!r}")
+    return out
+
+
+def _n_axes(n_axes) -> int:
+    if isinstance(n_axes, bool) or not isinstance(n_axes, (int, np.integer)) or n_axes < 1:
+        raise _fail("n_axes", f"must be an int >= 1, got {n_axes!r}")
+    return int(n_axes)
+
+
+@dataclass(frozen=True)
+class ServoCommand:
+    """What a servo sends to its axis for one tick (arrays (n_axes,))."""
+
+    position_mm: np.ndarray
+    velocity_mm_s: np.ndarray
+
+
+class _FollowingErrorStats:
+    """Running max |e| and sum of e**2 per axis."""
+
+    def __init__(self, n_axes):
+        self.n_axes = n_axes
+        self.reset()
+
+    def reset(self):
+        self.count = 0
+        self.max_abs = np.zeros(self.n_axes)
+        self.sum_sq = np.zeros(self.n_axes)
+        self.last = np.zeros(self.n_axes)
+
+    def add(self, error):
+        self.count += 1
+        np.maximum(self.max_abs, np.abs(error), out=self.max_abs)
+        self.sum_sq += error * error
+        self.last = error
+
+    @property
+    def rms(self):
+        return np.sqrt(self.sum_sq / self.count) if self.count else np.zeros(self.n_axes)
+
+
+class _ServoBase:
+    def __init__(self, n_axes):
+        self.n_axes = _n_axes(n_axes)
+        self._stats = _FollowingErrorStats(self.n_axes)
+
+    def _vector(self, name, value):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise _fail(name, "is not numeric") from None
+        if arr.ndim == 0:
+            arr = arr.reshape(1)
+        if arr.shape != (self.n_axes,):
+            raise _fail(name, f"must have shape ({self.n_axes},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise _fail(name, "contains a non-finite value")
+        return arr
+
+    @property
+    def n_steps(self) -> int:
+        """Ticks with a measurement since the last reset (the statistics' sample count)."""
+        return self._stats.count
+
+    @property
+    def following_error_mm(self) -> np.ndarray:
+        """Following error set-point - measured of the last measured tick (n_axes,)."""
+        return self._stats.last.copy()
+
+    @property
+    def following_error_max_mm(self) -> np.ndarray:
+        """Running max |set-point - measured| per axis (0 before the first tick)."""
+        return self._stats.max_abs.copy()
+
+    @property
+    def following_error_rms_mm(self) -> np.ndarray:
+        """RMS of set-point - measured per axis over the ticks since reset (0 before)."""
+        return self._stats.rms
+
+    def reset(self):
+        """Forget the statistics (and, for a PID, its integral and derivative state)."""
+        self._stats.reset()
+
+
+class IdealServo(_ServoBase):
+    """Command = set-point: the axis is assumed to reach each set-point exactly."""
+
+    def __init__(self, n_axes):
+        super().__init__(n_axes)
+
+    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None) -> ServoCommand:
+        """Pass the set-point through; a measurement, if given, updates the statistics."""
+        sp = self._vector("setpoint_mm", setpoint_mm)
+        spv = self._vector("setpoint_velocity_mm_s", setpoint_velocity_mm_s)
+        if measured_mm is not None:
+            self._stats.add(sp - self._vector("measured_mm", measured_mm))
+        return ServoCommand(position_mm=sp.copy(), velocity_mm_s=spv.copy())
+
+
+class PidServo(_ServoBase):
+    """PID position loop with velocity feed-forward, velocity command output.
+
+    Discrete-time form, tick k (period T_s), e_k = r_k - y_k (set-point minus measured):
+
+        I_k = I_{k-1} + T_s e_k                       (rectangular, backward)
+        D_k = (e_k - e_{k-1}) / T_s,  D_0 = 0         (no derivative kick after reset)
+        u_k = kff * rdot_k + kp e_k + ki I_k + kd D_k     [mm/s]
+
+    with rdot_k the set-point velocity.  Units: kp 1/s, ki 1/s^2, kd and kff
+    dimensionless, I in mm*s.  kff = 1 makes a ramp followed with zero steady error by
+    an axis whose velocity loop has unit gain.
+
+    Anti-windup (both optional, per axis):
+    * ``integral_limit`` (mm*s): I_k is clamped to [-integral_limit, +integral_limit].
+    * ``output_limit_mm_s``: u_k is saturated to [-limit, +limit]; while saturated, the
+      integral is frozen (I_k = I_{k-1}) whenever e_k would drive u further into the
+      limit (conditional integration), so the integral cannot wind up during a
+      saturated transient.  u_k is then recomputed with the frozen I_k and saturated.
+    """
+
+    def __init__(self, n_axes, T_s_s, kp_1_s, ki_1_s2, kd, kff, *,
+                 output_limit_mm_s=None, integral_limit=None):
+        super().__init__(n_axes)
+        self.T_s_s = _number("T_s_s", T_s_s, positive=True)
+        self.kp_1_s = _number("kp_1_s", kp_1_s, nonnegative=True)
+        self.ki_1_s2 = _number("ki_1_s2", ki_1_s2, nonnegative=True)
+        self.kd = _number("kd", kd, nonnegative=True)
+        self.kff = _number("kff", kff)
+        self.output_limit_mm_s = _number("output_limit_mm_s", output_limit_mm_s,
+                                         positive=True, allow_none=True)
+        self.integral_limit = _number("integral_limit", integral_limit, positive=True,
+                                      allow_none=True)
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._integral = np.zeros(self.n_axes)
+        self._previous_error = None
+        self._saturated = np.zeros(self.n_axes, dtype=bool)
+
+    @property
+    def integral_mm_s(self) -> np.ndarray:
+        """Integral state I (mm*s) per axis."""
+        return self._integral.copy()
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Axes whose command was saturated at the last tick."""
+        return self._saturated.copy()
+
+    def _law(self, e, rdot, integral, derivative):
+        return self.kff * rdot + self.kp_1_s * e + self.ki_1_s2 * integral + self.kd * derivative
+
+    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm) -> ServoCommand:
+        """One servo tick: velocity command from set-point, its velocity, measurement."""
+        r = self._vector("setpoint_mm", setpoint_mm)
+        rdot = self._vector("setpoint_velocity_mm_s", setpoint_velocity_mm_s)
+        y = self._vector("measured_mm", measured_mm)
+        e = r - y
+        derivative = (np.zeros(self.n_axes) if self._previous_error is None
+                      else (e - self._previous_error) / self.T_s_s)
+        integral = self._integral + self.T_s_s * e
+        if self.integral_limit is not None:
+            integral = np.clip(integral, -self.integral_limit, self.integral_limit)
+        u = self._law(e, rdot, integral, derivative)
+        saturated = np.zeros(self.n_axes, dtype=bool)
+        if self.output_limit_mm_s is not None:
+            lim = self.output_limit_mm_s
+            saturated = np.abs(u) > lim
+            winding = saturated & (np.sign(e) == np.sign(u))
+            if np.any(winding):
+                integral = np.where(winding, self._integral, integral)
+                u = self._law(e, rdot, integral, derivative)
+            u = np.clip(u, -lim, lim)
+        self._integral = integral
+        self._previous_error = e
+        self._saturated = saturated
+        self._stats.add(e)
+        return ServoCommand(position_mm=r.copy(), velocity_mm_s=u)
+
+
+def make_servo(mode, n_axes, T_s_s=None, **gains):
+    """'ideal' -> IdealServo(n_axes); 'pid' -> PidServo(n_axes, T_s_s, **gains)."""
+    if mode == "ideal":
+        return IdealServo(n_axes)
+    if mode == "pid":
+        try:
+            return PidServo(n_axes, T_s_s, **gains)
+        except TypeError as exc:
+            raise _fail("gains", f"pid servo: {exc}") from None
+    raise _fail("mode", f"{mode!r} is not one of {SERVO_MODES}")

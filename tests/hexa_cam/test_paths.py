@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose
 from scipy.optimize import minimize_scalar
 
-from hexa_cam.paths import (Arc, Circle, Helix, Line, PathError, Segment,
+from hexa_cam.paths import (Arc, Circle, Helix, Line, PathError, Segment, Spiral, Spline,
                             segment_from_document)
 
 F = 500.0  # mm/s (30 m/min)
@@ -28,6 +28,7 @@ points = st.tuples(coords(), coords(), coords()).map(np.array)
 def check_feed_and_derivatives(seg: Segment, feed=None, n=201):
     """||V|| = F on the whole segment; V and A match central finite differences of P and V."""
     feed = seg.feed_mm_s if feed is None else feed
+    speed_scale = float(np.max(feed))
     tau = seg.duration_s
     u = np.linspace(0.0, tau, n)
     assert_allclose(np.linalg.norm(seg.velocity(u), axis=1), feed, rtol=SPEED_RTOL, atol=0)
@@ -37,16 +38,17 @@ def check_feed_and_derivatives(seg: Segment, feed=None, n=201):
     a_fd = (seg.velocity(ui + h) - seg.velocity(ui - h)) / (2 * h)
     v = seg.velocity(ui)
     a = seg.acceleration(ui)
-    assert_allclose(v_fd, v, rtol=0, atol=FD_RTOL * feed)
-    scale = max(np.max(np.linalg.norm(a, axis=1)), feed / tau)
+    assert_allclose(v_fd, v, rtol=0, atol=FD_RTOL * speed_scale)
+    scale = max(np.max(np.linalg.norm(a, axis=1)), speed_scale / tau)
     assert_allclose(a_fd, a, rtol=0, atol=FD_RTOL * scale)
     # shapes: scalar -> (3,), (n,) -> (n,3)
     assert seg.position(0.0).shape == (3,)
     assert seg.velocity(u).shape == (n, 3)
     assert_allclose(seg.position(0.0), seg.start_mm, atol=1e-9)
     assert_allclose(seg.position(tau), seg.end_mm, atol=1e-9)
-    assert_allclose(seg.tangent_start(), seg.velocity(0.0) / feed, atol=1e-12)
-    assert_allclose(seg.tangent_end(), seg.velocity(tau) / feed, atol=1e-12)
+    v0, v1 = seg.velocity(0.0), seg.velocity(tau)
+    assert_allclose(seg.tangent_start(), v0 / np.linalg.norm(v0), atol=1e-12)
+    assert_allclose(seg.tangent_end(), v1 / np.linalg.norm(v1), atol=1e-12)
 
 
 def brute_force_distance(seg: Segment, p, n_samples=20001):
@@ -318,3 +320,175 @@ def test_helix_numerical_distance_against_brute_force():
     # started from the true time of the noiseless point
     dist2, _ = h.distance(p, u_guess=u)
     assert_allclose(dist2, dist, atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------- spirals
+
+def spiral_length_quad(r0, r1, sweep):
+    from scipy.integrate import quad
+    k = (r1 - r0) / abs(sweep)
+    return quad(lambda t: math.hypot(r0 + k * t, k), 0.0, abs(sweep), epsabs=1e-12, epsrel=1e-13, limit=500)[0]
+
+
+@pytest.mark.parametrize('r0, r1, sweep, plane', [(50.0, 5.0, 6 * math.pi, 'xy'), (2.0, 40.0, -5 * math.pi, 'zx'),
+                                                  (30.0, 0.0, 4 * math.pi, 'yz'), (20.0, 20.0, 3.0, 'xy'),
+                                                  (100.0, 99.999, 1.0, 'xy')])
+def test_spiral_constant_feed(r0, r1, sweep, plane):
+    c = np.array([1.0, -2.0, 300.0])
+    s = Spiral(c, r0, r1, sweep, F, plane=plane, start_angle_rad=0.4)
+    length = spiral_length_quad(r0, r1, sweep)
+    assert s.length_mm == pytest.approx(length, rel=1e-11)
+    assert s.duration_s == pytest.approx(length / F, rel=1e-11)
+    e1, e2, _ = {'xy': (0, 1, 2), 'zx': (2, 0, 1), 'yz': (1, 2, 0)}[plane]
+    end_angle = 0.4 + sweep
+    expected_end = c.copy()
+    expected_end[e1] += r1 * math.cos(end_angle)
+    expected_end[e2] += r1 * math.sin(end_angle)
+    assert_allclose(s.end_mm, expected_end, atol=1e-9)
+    check_feed_and_derivatives(s, n=301)
+    # arc length travelled up to u is F u: the radius at u matches the inverted closed form
+    u = np.linspace(0.0, s.duration_s, 9)
+    rad = np.linalg.norm(np.delete(s.position(u) - c, [{'xy': 2, 'zx': 1, 'yz': 0}[plane]], axis=1), axis=1)
+    k = (r1 - r0) / abs(sweep)
+    for ui, ri in zip(u[1:-1], rad[1:-1]):
+        theta = (ri - r0) / k if k else None
+        if theta is not None and abs(k) > 1e-3:
+            assert spiral_length_quad(r0, r0 + k * theta, theta * np.sign(sweep)) == pytest.approx(F * ui, rel=1e-9)
+    check_roundtrip(s)
+
+
+def test_spiral_minimum_radius_errors_name_the_radius():
+    # omega = F / sqrt(r^2 + k^2) <= 50 rad/s  ->  r >= sqrt((F/50)^2 - k^2) ~ 10 mm
+    k = 45.0 / (6 * math.pi)
+    r_omega = math.sqrt((F / 50.0) ** 2 - k * k)
+    with pytest.raises(PathError, match=rf"reaches radius 5 mm, below the minimum radius {r_omega:.6g} mm.*angular velocity"):
+        Spiral([0, 0, 0], 50.0, 5.0, 6 * math.pi, F, omega_max_rad_s=50.0)
+    ok = Spiral([0, 0, 0], 50.0, 11.0, 6 * math.pi, F, omega_max_rad_s=50.0)
+    assert ok.max_omega_rad_s <= 50.0
+    # acceleration F^2 kappa(r) <= 5000 mm/s2: the radius in the message satisfies it with equality
+    with pytest.raises(PathError, match="acceleration") as info:
+        Spiral([0, 0, 0], 80.0, 5.0, 6 * math.pi, F, accel_max_mm_s2=5000.0)
+    msg = str(info.value)
+    r_acc = float(msg.split('minimum radius ')[1].split(' mm')[0])
+    k = 75.0 / (6 * math.pi)
+    kappa = (r_acc ** 2 + 2 * k * k) / (r_acc ** 2 + k * k) ** 1.5
+    assert F * F * kappa == pytest.approx(5000.0, rel=1e-5)
+    assert r_acc == pytest.approx(F * F / 5000.0, rel=0.02)           # ~ F^2 / a for small pitch
+    # measured acceleration at the end of an admissible spiral stays under the limit
+    s = Spiral([0, 0, 0], 80.0, 60.0, 6 * math.pi, F, accel_max_mm_s2=5000.0)
+    a = np.linalg.norm(s.acceleration(np.linspace(0, s.duration_s, 400)), axis=1)
+    assert a.max() == pytest.approx(s.max_accel_mm_s2, rel=1e-6)
+    assert a.max() < 5000.0
+
+
+def test_spiral_constant_angular():
+    r0, r1, sweep = 40.0, 4.0, 8 * math.pi
+    s = Spiral([0, 0, 0], r0, r1, sweep, F, mode='constant_angular')
+    omega = F / r0
+    assert s.duration_s == pytest.approx(sweep / omega, rel=1e-14)
+    k = (r1 - r0) / sweep
+    u = np.linspace(0.0, s.duration_s, 2001)
+    speed = np.linalg.norm(s.velocity(u), axis=1)
+    r = r0 + k * omega * u
+    assert_allclose(speed, omega * np.hypot(r, k), rtol=1e-12)
+    assert s.min_speed_mm_s == pytest.approx(omega * math.hypot(r1, k), rel=1e-14)
+    assert s.min_speed_mm_s == pytest.approx(speed.min(), rel=1e-12)
+    assert s.min_speed_mm_s == pytest.approx(53.10919466, rel=1e-9)       # 12.5 rad/s * sqrt(4^2 + k^2)
+    assert s.max_speed_mm_s == pytest.approx(speed.max(), rel=1e-12)
+    check_feed_and_derivatives(s, feed=speed, n=2001)
+    with pytest.raises(PathError, match="start radius 40 mm is below the minimum radius 50 mm"):
+        Spiral([0, 0, 0], r0, r1, sweep, F, mode='constant_angular', omega_max_rad_s=10.0)
+    with pytest.raises(PathError, match="start radius > 0"):
+        Spiral([0, 0, 0], 0.0, r1, sweep, F, mode='constant_angular')
+
+
+def test_spiral_from_start_point_and_distance():
+    s = Spiral.from_start_point([30.0, 40.0, 7.0], [0.0, 0.0, 0.0], 10.0, -4 * math.pi, F, plane='xy')
+    assert s.start_radius_mm == pytest.approx(50.0, rel=1e-15)
+    assert_allclose(s.start_mm, [30.0, 40.0, 7.0], atol=1e-12)
+    rng = np.random.default_rng(3)
+    p = s.position(rng.uniform(0.0, s.duration_s, 12)) + rng.normal(0.0, 1.5, (12, 3))
+    dist, u = s.distance(p)
+    assert_allclose(dist, [brute_force_distance(s, q, 40001) for q in p], rtol=0, atol=1e-6)
+    assert_allclose(np.linalg.norm(s.position(u) - p, axis=1), dist, atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------- splines
+
+SPLINE_POINTS = np.array([[0.0, 0.0, 100.0], [40.0, 25.0, 100.0], [80.0, 10.0, 110.0], [100.0, -30.0, 105.0],
+                          [140.0, -20.0, 100.0], [160.0, 20.0, 95.0]])
+
+
+def test_spline_arc_length_parametrization():
+    from scipy.integrate import quad
+    sp = Spline(SPLINE_POINTS, F)
+    check_feed_and_derivatives(sp, n=401)
+    # length against adaptive quadrature of |P'(lambda)| over each knot span (independent oracle)
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(SPLINE_POINTS, axis=0), axis=1))])
+    d1 = sp._curve.derivative(1)
+    spans = [quad(lambda l: np.linalg.norm(d1(l)), a, b, epsabs=0.0, epsrel=1e-12)[0]
+             for a, b in zip(knots[:-1], knots[1:])]
+    assert sp.length_mm == pytest.approx(sum(spans), rel=1e-12)
+    assert sp.duration_s == pytest.approx(sum(spans) / F, rel=1e-12)
+    # the curve passes through every point, at the time s_i / F of its arc length
+    u_knots = np.cumsum([0.0] + spans) / F
+    assert_allclose(sp.position(u_knots), SPLINE_POINTS, atol=1e-9)
+    # C2: acceleration continuous across the interior knots
+    eps = 1e-10
+    a_scale = np.abs(sp.acceleration(u_knots)).max()
+    assert_allclose(sp.acceleration(u_knots[1:-1] - eps), sp.acceleration(u_knots[1:-1] + eps), rtol=0,
+                    atol=1e-6 * a_scale)
+    # tangential acceleration is zero (constant speed)
+    u = np.linspace(0.0, sp.duration_s, 101)
+    p, v, a = sp.evaluate(u)
+    assert_allclose(np.einsum('ij,ij->i', v, a), 0.0, atol=1e-7 * F * np.abs(a).max())
+    assert_allclose(p, sp.position(u), atol=0)
+    check_roundtrip(sp)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(points, min_size=2, max_size=6), st.floats(10.0, 1000.0))
+def test_spline_feed_property(pts, feed):
+    pts = np.array(pts)
+    chords = np.diff(pts, axis=0)
+    lengths = np.linalg.norm(chords, axis=1)
+    if np.min(lengths) < 10.0:
+        return
+    turn_cos = np.einsum('ij,ij->i', chords[1:], chords[:-1]) / (lengths[1:] * lengths[:-1])
+    if np.any(turn_cos < 0.0):        # reversals give cusps or near-cusps: tested separately
+        return
+    sp = Spline(pts, feed)
+    check_feed_and_derivatives(sp, n=51)
+    assert_allclose(sp.start_mm, pts[0])
+    assert_allclose(sp.position(sp.duration_s), pts[-1], atol=1e-9)
+
+
+def test_spline_two_points_is_the_line_and_distance():
+    a, b = [0.0, 0.0, 0.0], [30.0, 40.0, 0.0]
+    sp, line = Spline([a, b], 100.0), Line(a, b, 100.0)
+    u = np.linspace(0.0, line.duration_s, 11)
+    assert sp.duration_s == pytest.approx(line.duration_s, rel=1e-14)
+    assert_allclose(sp.position(u), line.position(u), atol=1e-9)
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-20.0, 60.0, (10, 3))
+    assert_allclose(sp.distance(p)[0], line.distance(p)[0], atol=1e-6)
+    curvy = Spline(SPLINE_POINTS, F)
+    q = curvy.position(rng.uniform(0.0, curvy.duration_s, 12)) + rng.normal(0.0, 3.0, (12, 3))
+    dist, u = curvy.distance(q)
+    assert_allclose(dist, [brute_force_distance(curvy, x) for x in q], rtol=0, atol=1e-6)
+
+
+def test_spline_bad_input():
+    with pytest.raises(PathError, match="cusp"):
+        Spline([[0, 0, 10], [0, 0, 0], [0, 0, 10], [0, 0, 0]], F)
+    with pytest.raises(PathError, match="points 1 and 2 coincide"):
+        Spline([[0, 0, 0], [1, 0, 0], [1, 0, 0]], F)
+    with pytest.raises(PathError, match="at least 2"):
+        Spline([[0, 0, 0]], F)
+
+
+def test_document_rejects_unknown_type():
+    with pytest.raises(PathError, match="type"):
+        segment_from_document({'type': 'parabola'})
+    with pytest.raises(PathError, match="missing field 'end_mm'"):
+        segment_from_document({'type': 'line', 'start_mm': [0, 0, 0], 'feed_mm_s': 1.0})

@@ -214,7 +214,7 @@ def brute_force_deviation(points, poly):
         ab2 = np.einsum("ij,ij->i", ab, ab)
         s = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)
         d = np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
-        out[i] = min(d.min(), np.linalg.norm(poly - p, axis=1).min())
+        out[i] = min(d.min(initial=np.inf), np.linalg.norm(poly - p, axis=1).min())
     return out
 
 
@@ -243,6 +243,7 @@ def test_polyline_deviation_matches_brute_force_near_a_smooth_path(seed):
     assert_allclose(polyline_deviation(pts, poly), oracle, atol=1e-10)           # k-d tree seed
     guess = np.clip(seg + rng.integers(-15, 16, 400), 0, m - 1)                   # within ±20
     assert_allclose(polyline_deviation(pts, poly, guess), oracle, atol=1e-10)
+    assert_allclose(polyline_deviation(pts, poly, guess, method="window"), oracle, atol=1e-10)
 
 
 def test_a_guess_beyond_the_window_misses_the_nearest_point():
@@ -267,6 +268,29 @@ def test_polyline_deviation_is_a_distance_to_the_polyline_never_below_it(seed, m
         assert np.all(d >= brute_force_deviation(pts, poly) - 1e-12)
     if m == 1:
         assert_allclose(d, np.linalg.norm(pts - poly[0], axis=1), atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 25), n=st.integers(1, 15))
+def test_window_method_over_the_whole_polyline_is_the_brute_force_distance(seed, m, n):
+    rng = np.random.default_rng(seed)
+    poly = rng.uniform(-5, 5, (m, 3))
+    pts = rng.uniform(-6, 6, (n, 3))
+    oracle = brute_force_deviation(pts, poly)
+    assert_allclose(polyline_deviation(pts, poly, np.zeros(n, dtype=int), window=m, method="window"), oracle,
+                    atol=1e-12)
+    assert_allclose(polyline_deviation(pts, poly, window=m, method="window"), oracle, atol=1e-12)
+
+
+def test_paper_method_fails_where_another_pass_has_the_nearest_vertex():
+    # Out along x, up 0.6, half-way back: the point (5, 0.25) is 0.25 from the first pass,
+    # but its nearest vertex (5, 0.6) ends the return pass, 0.35 away.
+    poly = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 0.6, 0.0], [5.0, 0.6, 0.0]])
+    p = np.array([[5.0, 0.25, 0.0]])
+    assert polyline_deviation(p, poly)[0] == pytest.approx(0.35, abs=1e-12)
+    assert polyline_deviation(p, poly, method="window")[0] == pytest.approx(0.25, abs=1e-12)
+    assert polyline_deviation(p, poly, np.array([3]), method="window")[0] == pytest.approx(0.25, abs=1e-12)
+    assert brute_force_deviation(p, poly)[0] == pytest.approx(0.25, abs=1e-12)
 
 
 def test_polyline_deviation_on_an_arc_is_within_the_chord_error():
@@ -296,6 +320,8 @@ def test_polyline_bad_inputs():
         polyline_deviation(np.zeros((2, 3)), np.zeros((3, 3)), np.array([0.5, 1.0]))
     with pytest.raises(MetricsError, match=r"^metrics: window: "):
         polyline_deviation(np.zeros((2, 3)), np.zeros((3, 3)), np.array([0, 1]), window=0)
+    with pytest.raises(MetricsError, match=r"^metrics: method: must be one of paper, window"):
+        polyline_deviation(np.zeros((2, 3)), np.zeros((3, 3)), method="exact")
 
 
 # --- summary -----------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ UM_PER_MM = 1000.0
 REST_SPEED_MM_S = 1e-9
 # §4.6: the closest theoretical point is sought among the ±20 points around the guess.
 POLY_SEARCH_WINDOW = 20
+POLY_METHODS = ("paper", "window")
 N_LEGS = 6
 
 DeviationFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -83,42 +84,55 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.n
 
 
 def polyline_deviation(points_mm: Any, poly_mm: Any, nearest_index_guess: Any = None,
-                       window: int = POLY_SEARCH_WINDOW) -> np.ndarray:
+                       window: int = POLY_SEARCH_WINDOW, *, method: str = "paper") -> np.ndarray:
     """Deviation (mm, (n,)) of points from the theoretical polyline (paper §4.5-4.6).
 
-    1. Closest theoretical point P_n: among indices guess−window … guess+window (§4.6), or,
-       with no guess, over the whole polyline (k-d tree, exact).
-    2. Interval choice by the paper's second method: the parameter s ∈ [0, 1] of the point on
-       the interval before [P_{n−1}, P_n] and after [P_n, P_{n+1}]; the distance is eq. 46 on
-       the interval whose s lies in [0, 1]. If both do (inside of a bend) the nearer wins; if
-       neither does (outside of a bend) the closest point is the vertex P_n itself. This equals
-       min over the two intervals of the distance to the clamped segment, which is computed.
+    Candidate theoretical points: indices guess−window … guess+window (§4.6), or, with no
+    guess, the 2·window+1 points nearest in space (k-d tree).
 
-    The result is the exact distance to the polyline whenever the closest segment is adjacent
-    to the closest vertex (true for points nearer the path than about half a chord on a
-    smooth path); it is never smaller than the exact distance. No E_c correction is added:
-    on a curve the result differs from the deviation to the true curve by at most E_c.
+    method 'paper': the closest candidate P_n, then the interval by the paper's second method:
+    the parameter s ∈ [0, 1] of the point on the interval before [P_{n−1}, P_n] and after
+    [P_n, P_{n+1}]; the distance is eq. 46 on the interval whose s lies in [0, 1]. If both do
+    (inside of a bend) the nearer wins; if neither does (outside of a bend) the closest point is
+    the vertex P_n itself. That is the min over the two intervals of the distance to the
+    clamped segment, which is what is computed. Exact whenever the closest segment is adjacent
+    to the closest vertex (points nearer a smooth path than about half a chord); it fails where
+    another pass of the path comes closer than the chord, e.g. a path crossing its own start
+    or zig-zag passes closer than the point spacing.
+
+    method 'window': the distance to every interval touching a candidate point: the exact
+    distance to that part of the polyline, which repairs the failure above.
+
+    Either result is a distance to the polyline, so never below the exact one. No E_c
+    correction is added: on a curve the result differs from the deviation to the true curve
+    by at most E_c.
     """
     pts = _stack(points_mm, 3, "points_mm", min_rows=0)
     poly = _stack(poly_mm, 3, "poly_mm", min_rows=1)
     n, m = len(pts), len(poly)
     if not isinstance(window, (int, np.integer)) or window < 1:
         raise _fail("window", f"must be a positive integer, got {window!r}")
+    if method not in POLY_METHODS:
+        raise _fail("method", f"must be one of {', '.join(POLY_METHODS)}, got {method!r}")
     if nearest_index_guess is None:
-        _, nearest = cKDTree(poly).query(pts)
-        nearest = np.asarray(nearest, dtype=np.intp).reshape(n)
+        k = min(2 * int(window) + 1, m)
+        _, cand = cKDTree(poly).query(pts, k=k)
+        cand = np.asarray(cand, dtype=np.intp).reshape(n, k)
     else:
         guess = np.asarray(nearest_index_guess)
         if guess.shape != (n,) or (n and not np.issubdtype(guess.dtype, np.integer)):
             raise _fail("nearest_index_guess", f"expected ({n},) integers, got {guess.shape} {guess.dtype}")
         cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)  # (n, 2w+1)
+    if method == "paper":
         d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
-        nearest = cand[np.arange(n), np.argmin(d2, axis=1)]
-    before = np.maximum(nearest - 1, 0)
-    after = np.minimum(nearest + 1, m - 1)
-    d_before, _ = _segment_distance(pts, poly[before], poly[nearest])
-    d_after, _ = _segment_distance(pts, poly[nearest], poly[after])
-    return np.minimum(d_before, d_after)
+        cand = cand[np.arange(n), np.argmin(d2, axis=1)][:, None]                 # (n, 1): P_n
+    # Intervals before and after every candidate: (n, c) each, flattened for the kernel.
+    c = cand.shape[1]
+    vert = cand.reshape(-1)
+    rep = np.repeat(pts, c, axis=0)
+    d_before, _ = _segment_distance(rep, poly[np.maximum(vert - 1, 0)], poly[vert])
+    d_after, _ = _segment_distance(rep, poly[vert], poly[np.minimum(vert + 1, m - 1)])
+    return np.minimum(d_before, d_after).reshape(n, c).min(axis=1)
 
 
 def _polyline_arrays(polyline: Any) -> tuple[np.ndarray, np.ndarray | None]:
@@ -164,7 +178,8 @@ class TickErrors:
 
 def tick_errors(t_s: Any, sim_position_mm: Any, sim_axis: Any, th_position_mm: Any,
                 th_velocity_mm_s: Any, th_axis: Any, sim_lengths_mm: Any, th_lengths_mm: Any, *,
-                deviation_mm: Any | DeviationFn | None = None, polyline: Any = None) -> TickErrors:
+                deviation_mm: Any | DeviationFn | None = None, polyline: Any = None,
+                polyline_method: str = "paper") -> TickErrors:
     """Per-tick errors of a simulated run against its theoretical pose at the same times.
 
     t_s (n,); positions (n,3) mm; th_velocity_mm_s (n,3) the nominal V_c(t_k) giving the
@@ -172,7 +187,8 @@ def tick_errors(t_s: Any, sim_position_mm: Any, sim_axis: Any, th_position_mm: A
     column is used); lengths (n,6) mm. deviation_mm: the distance (mm, (n,)) of each simulated
     point to the nominal curve, as task.deviation(points_mm, t_s) returns it, or that callable
     itself. polyline: the theoretical path ((m,3) array or an object with position_mm and,
-    optionally, t_s, whose times then seed the ±20-point search). With no deviation_mm, dev_um
+    optionally, t_s, whose times then seed the ±20-point search; polyline_method as in
+    polyline_deviation). With no deviation_mm, dev_um
     falls back to the polyline deviation (§4.5, nominal functions unavailable) or is NaN.
     """
     t = _stack(t_s, None, "t_s")
@@ -198,7 +214,7 @@ def tick_errors(t_s: Any, sim_position_mm: Any, sim_axis: Any, th_position_mm: A
     if polyline is not None:
         poly, t_poly = _polyline_arrays(polyline)
         guess = None if t_poly is None else _time_guess(t_poly, t)
-        dev_poly = polyline_deviation(p_sim, poly, guess) * UM_PER_MM
+        dev_poly = polyline_deviation(p_sim, poly, guess, method=polyline_method) * UM_PER_MM
     else:
         dev_poly = np.full(n, np.nan)
 

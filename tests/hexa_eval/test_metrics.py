@@ -185,6 +185,8 @@ def test_polyline_object_with_times_seeds_the_search():
     p_sim = p_th + np.array([0.0, 2e-3, 0.0])
     e = run(t, p_sim, p_th, v, polyline=poly)
     assert_allclose(e.dev_poly_um, 2.0, atol=1e-8)
+    with pytest.raises(MetricsError, match=r"^metrics: polyline.t_s: times must not decrease \(row 3\)"):
+        run(t, p_sim, p_th, v, polyline=Theoretical(t[:5][[0, 1, 2, 1, 4]], p_th[:5]))
 
 
 @pytest.mark.parametrize("field, kwargs, msg", [
@@ -382,7 +384,7 @@ def test_summarize_bad_inputs():
     e, _, _ = random_run(n=5)
     with pytest.raises(MetricsError, match=r"^metrics: tolerance_um: "):
         summarize(e, tolerance_um=-1.0)
-    empty = TickErrors(*(np.zeros((0,)) if i != 6 else "none" for i in range(14)))
+    empty = TickErrors(*(np.zeros((0,)) if i != 7 else "none" for i in range(14)))   # 7: dev_source
     with pytest.raises(MetricsError, match=r"^metrics: errors: no ticks"):
         summarize(empty)
 

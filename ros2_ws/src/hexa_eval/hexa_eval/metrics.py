@@ -140,7 +140,12 @@ def _polyline_arrays(polyline: Any) -> tuple[np.ndarray, np.ndarray | None]:
     if hasattr(polyline, "position_mm"):
         pos = _stack(polyline.position_mm, 3, "polyline.position_mm")
         t = getattr(polyline, "t_s", None)
-        return pos, None if t is None else _stack(t, None, "polyline.t_s", len(pos))
+        if t is None:
+            return pos, None
+        t = _stack(t, None, "polyline.t_s", len(pos))
+        if np.any(np.diff(t) < 0):
+            raise _fail("polyline.t_s", f"times must not decrease (row {int(np.argmax(np.diff(t) < 0)) + 1})")
+        return pos, t
     return _stack(polyline, 3, "polyline"), None
 
 

@@ -1,0 +1,100 @@
+"""The error models of paper §4.9: each source on its own switch, all seeded.
+
+Every source is a magnitude; zero means off. ``ErrorModel.off()`` is the
+deterministic lower bound (pure kinematics, time and interpolation); the
+defaults describe a calibrated machine with good linear scales. Each source
+draws from its own child of one ``SeedSequence`` so switching one source on or
+off never changes the draws of another.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+#: The seven sources and the fields that carry their magnitudes.
+SOURCES = {
+    'cad': ('cad_resolution_mm',),
+    'sensor': ('sensor_max_mm',),
+    'configuration': ('oa_max_mm', 'cb_max_mm'),
+    'fkp': ('fkp_iterations',),
+    'timing': ('clock_jitter_s', 'time_resolution_s'),
+    'digitization': ('setpoint_resolution_mm', 'encoder_resolution_mm'),
+    'async': ('axis_skew_max_s',),
+}
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """Magnitudes of every error source (0 = off). Defaults: a calibrated machine."""
+
+    #: CAD file precision: the CAM's Cartesian points are stored rounded to this.
+    cad_resolution_mm: float = 1e-4
+    #: Sensor accuracy: each encoder reading is off by uniform(±max), redrawn every T_s.
+    sensor_max_mm: float = 1e-3
+    #: Configuration: each base / platform joint coordinate off by uniform(±max), drawn once.
+    oa_max_mm: float = 0.01
+    cb_max_mm: float = 0.01
+    #: FKP precision: Newton steps per tick from the previous pose (0 = iterate to convergence).
+    #: A real-time controller budgets a fixed number of steps; one step leaves a residual.
+    fkp_iterations: int = 1
+    #: Time digitization: each servo instant is off by uniform(±jitter), then read on a clock
+    #: of this resolution.
+    clock_jitter_s: float = 1e-6
+    time_resolution_s: float = 1e-7
+    #: Signal digitization: set-points and encoder readings are quantized to these steps.
+    setpoint_resolution_mm: float = 1e-4
+    encoder_resolution_mm: float = 1e-4
+    #: Asynchronous axis updates: axis i updates late by a skew drawn once in [0, max].
+    axis_skew_max_s: float = 5e-6
+
+    @classmethod
+    def off(cls) -> 'ErrorModel':
+        return cls(**{f: 0 for names in SOURCES.values() for f in names})
+
+    @classmethod
+    def only(cls, *sources: str) -> 'ErrorModel':
+        """Every source off except ``sources`` (at their default magnitudes)."""
+        unknown = set(sources) - set(SOURCES)
+        if unknown:
+            raise ValueError(f'unknown error source(s) {sorted(unknown)}; known: {", ".join(SOURCES)}')
+        on = cls()
+        kept = {f: getattr(on, f) for s in sources for f in SOURCES[s]}
+        return dataclasses.replace(cls.off(), **kept)
+
+    def enabled(self) -> list[str]:
+        return [s for s, fields in SOURCES.items() if any(getattr(self, f) for f in fields)]
+
+    def replace(self, **changes) -> 'ErrorModel':
+        for key, value in changes.items():
+            if key not in self.__dataclass_fields__:
+                raise ValueError(f'unknown error field {key!r}')
+            if value < 0:
+                raise ValueError(f'{key} must be >= 0, got {value}')
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class ErrorDraws:
+    """Independent random streams, one per source, from one seed."""
+
+    configuration: np.random.Generator
+    sensor: np.random.Generator
+    timing: np.random.Generator
+    skew: np.random.Generator
+
+    @classmethod
+    def from_seed(cls, seed: int) -> 'ErrorDraws':
+        children = np.random.SeedSequence(seed).spawn(4)
+        return cls(*(np.random.default_rng(c) for c in children))
+
+
+def quantize(x, resolution: float):
+    """Round to the nearest multiple of ``resolution`` (identity when 0)."""
+    if not resolution:
+        return x
+    return np.round(np.asarray(x) / resolution) * resolution

@@ -13,35 +13,40 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hexa_cam import paths
+
 try:
     from hexa_cam.task import TaskError, task_from_document
-except ImportError:  # TEMPORARY until hexa_cam.task lands
+except ImportError:  # TEMPORARY: hexa_cam.task cannot be imported yet (its dependencies are not there)
     class TaskError(ValueError):
         pass
 
-    def task_from_document(doc, source):
+    def task_from_document(doc, source='<document>'):
         raise TaskError(f'{source}: hexa_cam.task is not available yet')
 
 MM_PER_INCH = 25.4
 # Centre-form arcs: start and end radii may differ by this much (after unit conversion),
-# the tolerance G-code controllers accept and the one the task document enforces.
-ARC_END_TOL_MM = 0.002
+# the tolerance G-code controllers accept and the one hexa_cam.paths enforces (0.002 mm).
+ARC_END_TOL_MM = paths.ARC_END_TOL_MM
 # R-form arcs: a chord may exceed the diameter by this much before it is an error
-# (within it the arc is taken as a half circle).
-ARC_RADIUS_TOL_MM = 0.002
-# An arc whose in-plane end is this close to its start is a full circle (end snapped to start).
-FULL_CIRCLE_TOL_MM = 1e-9
+# (within it the arc is taken as a half circle, as hexa_cam.paths does).
+ARC_RADIUS_TOL_MM = paths.ARC_END_TOL_MM
+# A centre-form arc whose in-plane end is this close to its start is a full circle (the end is
+# snapped onto the start); hexa_cam.paths draws the same line.
+FULL_CIRCLE_TOL_MM = paths.ARC_END_TOL_MM
+# The following equal the task document's limits (hexa_cam.task; the tests check they agree) and are
+# checked here so that the error points at the G-code word rather than at a document field.
 # A move shorter than this does not move the tool: it is dropped (and reported).
-ZERO_MOVE_TOL_MM = 1e-9
+ZERO_MOVE_TOL_MM = 1e-6                  # task.MIN_SEGMENT_MM
+# Feedrate of G0 rapids unless the caller gives one.
+RAPID_M_MIN = 60.0                       # task.RAPID_M_MIN_DEFAULT
+MAX_COORD_MM = 1e6                       # task.MAX_COORD_MM
+MIN_FEED_M_MIN, MAX_FEED_M_MIN = 1e-3, 1000.0
+MAX_ANGLE_DEG = 360.0 * 1000             # task.MAX_ANGLE_DEG
+# Arc P word: number of turns, P - 1 extra full turns in the document (task.MAX_TURNS + 1).
+MAX_TURNS = 1001
 # A rotary move smaller than this (degrees) is no orientation change.
 ZERO_ANGLE_TOL_DEG = 1e-12
-# Feedrate of G0 rapids unless the caller gives one (the task format's default).
-RAPID_M_MIN = 60.0
-# Bounds the task document enforces; checked here so the error points at the G-code word.
-MAX_COORD_MM = 1e6
-MAX_FEED_M_MIN = 1000.0
-# Arc P word (number of turns) accepted up to this.
-MAX_TURNS = 10000
 # No G-code number is meaningful beyond this magnitude; larger ones are typing errors.
 MAX_NUMBER = 1e9
 
@@ -271,13 +276,18 @@ class _Interpreter:
                 elif c == '/':
                     why = "'/' (block delete) is only allowed at the start of a line"
                 else:
-                    why = f'unexpected character {c!r}'
+                    why = f'unexpected character {c!r} (U+{ord(c):04X})'
                 self.error(lineno, col, why)
+            if letter == 'O':
+                self.error(lineno, col, 'O words (subroutines, loops) are not supported')
             k += 1
             start = k
             while k < len(chars) and chars[k][0] in _NUMBER_CHARS:
                 k += 1
             number = ''.join(ch for ch, _ in chars[start:k])
+            if not number and k < len(chars) and chars[k][0] in '#[':
+                self.error(lineno, chars[k][1], "parameters ('#') are not supported" if chars[k][0] == '#'
+                           else "expressions ('[...]') are not supported")
             if not number:
                 self.error(lineno, col, f'letter {letter} without a number')
             if not _NUMBER.match(number):
@@ -314,7 +324,7 @@ class _Interpreter:
 
     def finish(self, lineno, index, column, word, note):
         self.report.end_line = lineno
-        rest = [ln for ln in self.lines[index + 1:] if ln.strip()]
+        rest = [ln for ln in self.lines[index + 1:] if ln.strip() not in ('', '%')]
         self.report.lines_not_executed = len(rest)
         if rest:
             note += f' ({len(rest)} non-blank line(s) after it ignored)'
@@ -357,8 +367,6 @@ class _Interpreter:
                 if w.letter in values:
                     self.error(lineno, w.column, f'{w.letter} word repeated on one line')
                 values[w.letter] = w
-            elif w.letter == 'O':
-                self.error(lineno, w.column, 'O words (subroutines, loops) are not supported')
             elif w.letter in 'CUVW':
                 self.error(lineno, w.column, f'{w.letter} axis is not supported (axes: X Y Z and rotary A B)')
             else:
@@ -382,15 +390,19 @@ class _Interpreter:
             if w.value <= 0:
                 self.error(lineno, w.column, f'feed rate {w.text} must be positive')
             feed = w.value * unit_mm
-            if feed / 1000.0 > MAX_FEED_M_MIN:
-                self.error(lineno, w.column, f'feed rate {w.text} is {feed / 1000.0:g} m/min, '
-                                             f'above the limit of {MAX_FEED_M_MIN:g} m/min')
+            if not MIN_FEED_M_MIN <= feed / 1000.0 <= MAX_FEED_M_MIN:
+                self.error(lineno, w.column, f'feed rate {w.text} is {feed / 1000.0:g} m/min, outside '
+                                             f'[{MIN_FEED_M_MIN:g}, {MAX_FEED_M_MIN:g}] m/min')
             self.feed_mm_min = feed
         if 'S' in v:
             w = v['S']
             if w.value < 0:
                 self.error(lineno, w.column, f'spindle speed {w.text} must not be negative')
             self.note(lineno, w, 'word', 'spindle speed (spindle not simulated)')
+        for letter in _ROTARY:
+            if letter in v and abs(v[letter].value) > MAX_ANGLE_DEG:
+                self.error(lineno, v[letter].column, f'rotary angle {v[letter].text} is beyond '
+                                                     f'±{MAX_ANGLE_DEG:g} degrees')
         if 'T' in v:
             w = v['T']
             if w.value < 0 or w.value != int(w.value):
@@ -477,6 +489,8 @@ class _Interpreter:
         elif group == 'distance':
             changed = (key == 'G91') != self.incremental
             self.incremental = key == 'G91'
+        elif group == 'feed_mode':
+            changed = False      # G94 is the only feed mode hexa has
         elif group == 'arc_distance':
             changed = (key == 'G91.1') != self.arc_incremental
             self.arc_incremental = key == 'G91.1'
@@ -519,7 +533,7 @@ class _Interpreter:
                 end.append(self.position[i] + v[a].value * u)
             else:
                 end.append(v[a].value * u)
-        a1, b1 = (self.rotary(v, letter, current) for letter, current in (('A', self.a_deg), ('B', self.b_deg)))
+        a1, b1 = (self.rotary(v, letter, current, lineno) for letter, current in (('A', self.a_deg), ('B', self.b_deg)))
         end = tuple(end)
         self.check_coords(end, lineno, anchor)
         rapid = motion == 'G0'
@@ -535,16 +549,21 @@ class _Interpreter:
                                                   'a segment by its path length, so move X, Y or Z with it')
             self.report.entries.append(ReportEntry(lineno, anchor.column, anchor.text, 'skip',
                                                    'zero-length move dropped'))
+            self.position = end
             return
         self.moves.append(new)
         self.position = end
         self.a_deg, self.b_deg = a1, b1
 
-    def rotary(self, v, letter, current):
+    def rotary(self, v, letter, current, lineno):
         """Target angle (degrees) of rotary axis A or B; G90/G91 apply to it as to X Y Z."""
         if letter not in v:
             return current
-        return current + v[letter].value if self.incremental else v[letter].value
+        angle = current + v[letter].value if self.incremental else v[letter].value
+        if abs(angle) > MAX_ANGLE_DEG:
+            self.error(lineno, v[letter].column, f'rotary axis {letter} would reach {angle:g} degrees, '
+                                                 f'beyond ±{MAX_ANGLE_DEG:g}')
+        return angle
 
     def check_coords(self, point, lineno, anchor):
         if any(abs(c) > MAX_COORD_MM for c in point):
@@ -650,8 +669,9 @@ def gcode_to_document(text: str, filename: str = '<string>', *, name: str | None
         raise GcodeError(filename, None, None, f'rapid_m_min must be in (0, {MAX_FEED_M_MIN:g}] m/min')
     run = _Interpreter(text, filename)
     run.run()
+    run.report.entries.sort(key=lambda e: (e.line, e.column))
     if run.position is None:
-        last = len(run.lines)
+        last = run.report.end_line or len(text.rstrip('\n').split('\n'))
         raise GcodeError(filename, last, 1, 'program has no motion: it needs a G0 to its start point and moves')
     if not run.moves:
         first = run.report.kind('start')[0]
@@ -696,6 +716,5 @@ def _build(doc: dict, report: GcodeReport, filename: str):
         match = re.match(r'segments\[(\d+)\]', message)
         if match and int(match.group(1)) < len(report.segment_positions):
             line, column = report.segment_positions[int(match.group(1))]
-            message = re.sub(r'^segments\[\d+\] \([^()]*\):? ?', '', message) or message
             raise GcodeError(filename, line, column, message) from None
         raise GcodeError(filename, None, None, message) from None

@@ -178,7 +178,8 @@ def test_slerp_identical_ends_and_tool_axes():
     assert_allclose(still.rotation(np.linspace(0, 1, 3)), np.broadcast_to(R, (3, 3, 3)), atol=1e-15)
     assert_allclose(still.omega(0.5), 0.0, atol=1e-15)
     n0, n1 = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 1.0]) / math.sqrt(2)
-    o = Slerp.from_tool_axes(n0, n1, 2.0)
+    o = Slerp(n0, n1, 2.0)                           # task-document form: minimal rotations of the axes
+    assert_allclose(o.R1, rotation_from_tool_axis(n1), atol=0)
     u = np.linspace(0.0, 2.0, 9)
     axes = o.tool_axis(u)
     assert_allclose(axes[0], n0, atol=1e-15)
@@ -206,3 +207,20 @@ def test_document_errors():
         orientation_from_document({'type': 'euler'})
     with pytest.raises(OrientationError, match="missing field 'duration_s'"):
         orientation_from_document({'type': 'rotary', 'a_rad': [0, 1], 'b_rad': [0, 0]})
+
+
+def test_slerp_tool_axes_minimal_vs_great_circle():
+    n0 = np.array([0.0, 0.6, 0.8])
+    n1 = np.array([0.8, 0.0, 0.6])
+    minimal = Slerp.from_tool_axes(n0, n1, 1.0)
+    assert_allclose(minimal.rotation(0.0), rotation_from_tool_axis(n0), atol=1e-15)
+    assert_allclose(minimal.rotation(1.0), rotation_from_tool_axis(n1), atol=1e-14)   # continuous with ConstantAxis(n1)
+    circle = Slerp.from_tool_axes(n0, n1, 1.0, great_circle=True)
+    u = np.linspace(0.0, 1.0, 11)
+    axes = circle.tool_axis(u)
+    normal = np.cross(n0, n1) / np.linalg.norm(np.cross(n0, n1))
+    assert_allclose(axes @ normal, 0.0, atol=1e-15)                                   # in the plane of n0, n1
+    assert_allclose(np.arccos(np.clip(axes @ n0, -1, 1)), math.acos(n0 @ n1) * u, atol=1e-7)
+    assert_allclose(axes[-1], n1, atol=1e-14)
+    check_rates(circle)
+    check_rates(minimal)

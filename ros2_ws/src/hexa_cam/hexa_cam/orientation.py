@@ -293,11 +293,14 @@ class Slerp(Orientation):
     """Quaternion slerp from R0 to R1 on the shorter arc: q(s) = q0 cos(s W) + q_perp sin(s W), s = u / tau,
     with q_perp the unit quaternion orthogonal to q0 in the plane of q0, q1 and W half the rotation angle.
     omega = 2 vec(dq/du q*), alpha = 2 vec(d2q/du2 q* + dq/du dq*/du) (base frame; alpha is 0 for slerp
-    up to rounding)."""
+    up to rounding). R0 and R1 are rotation matrices, or both tool axes (3-vectors), which stand for their
+    minimal rotations from +z (the task document's {type: slerp, from_axis, to_axis})."""
 
     kind = 'slerp'
 
     def __init__(self, R0, R1, duration_s):
+        if np.shape(R0) == (3,) and np.shape(R1) == (3,):
+            R0, R1 = rotation_from_tool_axis(R0), rotation_from_tool_axis(R1)
         self.R0 = _rotation_input(R0, 'slerp R0')
         self.R1 = _rotation_input(R1, 'slerp R1')
         self.duration_s = _duration(duration_s, 'slerp')
@@ -315,15 +318,16 @@ class Slerp(Orientation):
         self._rate = self._half_angle / self.duration_s
 
     @staticmethod
-    def from_tool_axes(n0, n1, duration_s) -> 'Slerp':
-        """Tool axis from n0 to n1 along the great circle: R0 = minimal rotation +z -> n0, R1 = the minimal
-        rotation n0 -> n1 applied to R0 (no spin about the tool axis beyond that)."""
+    def from_tool_axes(n0, n1, duration_s, *, great_circle=False) -> 'Slerp':
+        """Tool axis from n0 to n1. Default: between the minimal rotations of n0 and n1 (so the end matches a
+        following ConstantAxis(n1)). great_circle=True: R1 = (minimal rotation n0 -> n1) R0, so the tool
+        axis moves along the great circle; R1 then differs from n1's minimal rotation by a spin about n1."""
         R0 = rotation_from_tool_axis(n0)
-        a = np.asarray(n0, dtype=float) / np.linalg.norm(n0)
-        b = np.asarray(n1, dtype=float)
-        if b.shape != (3,) or not np.all(np.isfinite(b)) or np.linalg.norm(b) == 0.0:
-            raise OrientationError(f"slerp to_axis: expected a non-zero finite 3-vector, got {n1!r}")
-        return Slerp(R0, rotation_between(a, b / np.linalg.norm(b)) @ R0, duration_s)
+        if not great_circle:
+            return Slerp(R0, rotation_from_tool_axis(n1), duration_s)
+        a = R0[:, 2]
+        b = rotation_from_tool_axis(n1)[:, 2]
+        return Slerp(R0, rotation_between(a, b) @ R0, duration_s)
 
     def _quat(self, u):
         phase = (self._rate * _times(u))[..., None]

@@ -175,46 +175,55 @@ class Segment(ABC):
         return self.distance_numerical(points_mm, u_guess)
 
     def distance_numerical(self, points_mm, u_guess=None) -> tuple[np.ndarray, np.ndarray]:
-        """Closest point by Newton on g(u) = (P(u) - P_sim) . V(u) = 0 (eq. 43) clamped to [0, duration_s].
-        Started at u_guess (the local minimum around it is returned), or, when u_guess is None, at the
-        DISTANCE_SEED_CANDIDATES best local minima of G over samples of the whole curve (the best result
-        wins). Points where Newton meets a concave G or does not converge fall back to scipy's bounded
-        minimisation of G(u) (eq. 44) on the bracket around the start."""
+        """Closest point by Newton on g(x) = (P(x) - P_sim) . dP/dx = 0 (eq. 43) in the curve's natural
+        parameter x (u itself, or the spline / spiral parameter, which avoids inverting the arc length at
+        every step), clamped to the curve. Started at u_guess (the local minimum around it is returned) or,
+        when u_guess is None, at the DISTANCE_SEED_CANDIDATES best local minima of G over samples of the
+        whole curve (the best result wins). Points where Newton meets a concave G or does not converge fall
+        back to scipy's bounded minimisation of G (eq. 44) on the bracket around the start."""
         p = np.atleast_2d(np.asarray(points_mm, dtype=float))
         if p.ndim != 2 or p.shape[1] != 3:
             raise PathError(f"points_mm: expected shape (n, 3), got {np.shape(points_mm)}")
         n = p.shape[0]
-        tau = self.duration_s
+        x_end, curve, to_x, to_u = self._closest_parameter()
         n_seeds = max(int(self._seed_count()), 3)
-        spacing = tau / (n_seeds - 1)
+        spacing = x_end / (n_seeds - 1)
         if u_guess is None:
-            u0 = self._seed_times(p, n_seeds)                      # (n, m)
+            x0 = self._seed_parameters(p, n_seeds, x_end, curve)           # (n, m)
         else:
-            u0 = np.clip(np.broadcast_to(np.asarray(u_guess, dtype=float), (n,)), 0.0, tau)[:, None]
-        m = u0.shape[1]
+            u0 = np.clip(np.broadcast_to(np.asarray(u_guess, dtype=float), (n,)), 0.0, self.duration_s)
+            x0 = np.clip(to_x(u0), 0.0, x_end)[:, None]
+        m = x0.shape[1]
         pp = np.repeat(p, m, axis=0)
-        uu = u0.reshape(-1).copy()
-        uu, ok = self._newton_closest(pp, uu)
+        xx, ok = self._newton_closest(pp, x0.reshape(-1).copy(), x_end, curve)
         for i in np.flatnonzero(~ok):
-            start = u0.reshape(-1)[i]
-            lo, hi = max(0.0, start - 2.0 * spacing), min(tau, start + 2.0 * spacing)
-            cost = lambda s, q=pp[i]: float(np.sum((self.position(s) - q) ** 2))
+            start = x0.reshape(-1)[i]
+            lo, hi = max(0.0, start - 2.0 * spacing), min(x_end, start + 2.0 * spacing)
+            cost = lambda x, q=pp[i]: float(np.sum((curve(np.atleast_1d(x))[0][0] - q) ** 2))
             res = minimize_scalar(cost, bounds=(lo, hi), method='bounded',
-                                  options={'xatol': 1e-12 * max(tau, 1.0)})
-            uu[i] = min((res.x, lo, hi), key=cost)             # the bounded method never evaluates the ends
-        dist = _rows_norm(self.position(uu) - pp).reshape(n, m)
+                                  options={'xatol': 1e-12 * max(x_end, 1.0)})
+            xx[i] = min((res.x, lo, hi), key=cost)             # the bounded method never evaluates the ends
+        dist = _rows_norm(curve(xx)[0] - pp).reshape(n, m)
         best = np.argmin(dist, axis=1)
         rows = np.arange(n)
-        return dist[rows, best], uu.reshape(n, m)[rows, best]
+        x_best = xx.reshape(n, m)[rows, best]
+        return dist[rows, best], np.clip(to_u(x_best), 0.0, self.duration_s)
+
+    def _closest_parameter(self):
+        """(x_end, curve(x) -> (P, dP/dx, d2P/dx2) for x of shape (k,), u -> x, x -> u) of the parameter
+        the closest-point search runs in; by default x = u."""
+        identity = lambda x: x
+        return self.duration_s, self.evaluate, identity, identity
 
     def _seed_count(self) -> int:
         return DISTANCE_SEED_SAMPLES
 
-    def _seed_times(self, p: np.ndarray, n_seeds: int) -> np.ndarray:
-        """The DISTANCE_SEED_CANDIDATES smallest discrete local minima of ||P(u_k) - p|| over a uniform grid
+    @staticmethod
+    def _seed_parameters(p: np.ndarray, n_seeds: int, x_end: float, curve) -> np.ndarray:
+        """The DISTANCE_SEED_CANDIDATES smallest discrete local minima of ||P(x_k) - p|| over a uniform grid
         (ends included), padded with the best one: shape (n, DISTANCE_SEED_CANDIDATES)."""
-        grid = np.linspace(0.0, self.duration_s, n_seeds)
-        samples = self.position(grid)
+        grid = np.linspace(0.0, x_end, n_seeds)
+        samples = curve(grid)[0]
         k_best = min(DISTANCE_SEED_CANDIDATES, n_seeds)
         out = np.empty((p.shape[0], k_best))
         for k in range(0, p.shape[0], DISTANCE_CHUNK):
@@ -228,32 +237,31 @@ class Segment(ABC):
             out[k:k + DISTANCE_CHUNK] = grid[pick]
         return out
 
-    def _newton_closest(self, p: np.ndarray, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        tau = self.duration_s
-        u = u0.copy()
-        ok = np.zeros(u.shape, dtype=bool)
-        active = np.ones(u.shape, dtype=bool)
+    @staticmethod
+    def _newton_closest(p: np.ndarray, x0: np.ndarray, x_end: float, curve) -> tuple[np.ndarray, np.ndarray]:
+        x = x0.copy()
+        ok = np.zeros(x.shape, dtype=bool)
+        active = np.ones(x.shape, dtype=bool)
         for _ in range(DISTANCE_NEWTON_MAX_ITER):
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
-            ui = u[idx]
-            d = self.position(ui) - p[idx]
-            v = self.velocity(ui)
-            a = self.acceleration(ui)
+            xi = x[idx]
+            P, v, a = curve(xi)
+            d = P - p[idx]
             g = np.einsum('ij,ij->i', d, v)
             gp = np.einsum('ij,ij->i', v, v) + np.einsum('ij,ij->i', d, a)
             # at an end with G decreasing outwards the end is the constrained minimum, whatever G'' is
-            at_bound = ((ui <= 0.0) & (g >= 0.0)) | ((ui >= tau) & (g <= 0.0))
+            at_bound = ((xi <= 0.0) & (g >= 0.0)) | ((xi >= x_end) & (g <= 0.0))
             concave = (gp <= 0.0) & ~at_bound
             step = np.where(concave | at_bound, 0.0, -g / np.where(gp > 0.0, gp, 1.0))
-            u_new = np.clip(ui + step, 0.0, tau)
-            moved_mm = np.abs(u_new - ui) * np.sqrt(np.einsum('ij,ij->i', v, v))
-            u[idx] = u_new
+            x_new = np.clip(xi + step, 0.0, x_end)
+            moved_mm = np.abs(x_new - xi) * np.sqrt(np.einsum('ij,ij->i', v, v))
+            x[idx] = x_new
             done = ((moved_mm < DISTANCE_NEWTON_TOL_MM) & ~concave) | at_bound
             ok[idx[done]] = True
             active[idx[done | concave]] = False
-        return u, ok
+        return x, ok
 
 
 # ------------------------------------------------------------------------------------------------ Line
@@ -745,17 +753,28 @@ class Spiral(Segment):
         radial, _ = self._frame(theta)
         return self.center_mm + (self.start_radius_mm + self.pitch_mm_rad * theta)[..., None] * radial
 
-    def evaluate(self, u):
-        u = _times(u)
-        theta = self._theta(u)
+    def _geometry(self, theta):
+        """P, dP/dtheta, d2P/dtheta2."""
         k, sigma = self.pitch_mm_rad, self._sigma
         r = (self.start_radius_mm + k * theta)[..., None]
         radial, tangential = self._frame(theta)
-        d1 = k * radial + sigma * r * tangential                     # dP/dtheta
-        d2 = 2.0 * k * sigma * tangential - r * radial               # d2P/dtheta2
+        d1 = k * radial + sigma * r * tangential
+        d2 = 2.0 * k * sigma * tangential - r * radial
+        return self.center_mm + r * radial, d1, d2
+
+    def evaluate(self, u):
+        theta = self._theta(_times(u))
+        P, d1, d2 = self._geometry(theta)
         w, dw = self._theta_rates(theta)
         w, dw = w[..., None], dw[..., None]
-        return self.center_mm + r * radial, d1 * w, d2 * w * w + d1 * dw
+        return P, d1 * w, d2 * w * w + d1 * dw
+
+    def _closest_parameter(self):
+        if self.mode == 'constant_angular':
+            to_u = lambda theta: theta / self._omega
+        else:
+            to_u = lambda theta: self._arc_length(theta) / self.feed_mm_s
+        return self._theta_end, self._geometry, self._theta, to_u
 
     def position(self, u):
         return self._point(self._theta(_times(u)))
@@ -824,9 +843,10 @@ class Spline(Segment):
         for j, (x0, x1) in enumerate(zip(self._curve.x[:-1], self._curve.x[1:])):
             d1 = [np.array([3.0 * c[0, j, i], 2.0 * c[1, j, i], c[2, j, i]]) for i in range(3)]
             d2 = [np.polyder(p) for p in d1]
-            dot = sum(np.polymul(p, q) for p, q in zip(d1, d2))
+            dot = sum(np.convolve(p, q) for p, q in zip(d1, d2))   # not polymul: it trims leading zeros
             roots = np.roots(dot) if np.any(dot) else np.array([])
-            cand = [0.0, x1 - x0] + [r.real for r in roots if abs(r.imag) < 1e-12 and 0.0 < r.real < x1 - x0]
+            # every root's real part is a candidate: near-double roots come out slightly complex
+            cand = [0.0, x1 - x0] + [r.real for r in roots if 0.0 < r.real < x1 - x0]
             for x in cand:
                 speed = float(np.linalg.norm(self._d1(x0 + x)))
                 if speed < best[1]:
@@ -872,6 +892,10 @@ class Spline(Segment):
 
     def acceleration(self, u):
         return self.evaluate(u)[2]
+
+    def _closest_parameter(self):
+        curve = lambda lam: (self._curve(lam), self._d1(lam), self._d2(lam))
+        return self._lam_end, curve, self._lambda, lambda lam: self._arc_length(lam) / self.feed_mm_s
 
     def _seed_count(self):
         return max(DISTANCE_SEED_SAMPLES, DISTANCE_SEEDS_PER_SPAN * (len(self.points_mm) - 1) + 1)

@@ -154,8 +154,10 @@ BAD_DOCUMENTS = [
     (lambda d: d.update(orientation={'axis': [0, 0, 1]}), "orientation: missing required key 'type'"),
     (lambda d: d.update(orientation={'type': 'constant', 'axis': [0, 0, 0]}),
      'orientation.axis: expected a non-zero direction'),
-    (lambda d: d.update(orientation={'type': 'slerp', 'from_axis': [0, 0, 1], 'to_axis': [0, 0, -1]}),
-     'orientation: from_axis and to_axis are opposite'),
+    (lambda d: d.update(orientation={'type': 'slerp', 'from_axis': [0, 0, 1]}),
+     "orientation: missing required key 'to_axis'"),
+    (lambda d: d.update(orientation={'type': 'rotary', 'a_deg': [0, 1, 2]}),
+     'orientation.a_deg: expected a pair [a0, a1], got a list of 3'),
     (lambda d: d['segments'].append({'line': {'to': [0, 0, 0]}, 'orientation': {'type': 'constant',
                                                                                   'axis': [1, 0, 0]}}),
      'segments[1].orientation: the tool orientation jumps by 90 deg'),
@@ -400,3 +402,45 @@ def test_deviation_and_closest_time():
     t = np.linspace(pocket.start_times_s[1], pocket.start_times_s[9], 201)[1:-1]   # the contour, z = 1000
     s = pocket.evaluate(t)
     assert_allclose(pocket.deviation(s.position_mm + [0, 0, 0.01], t), 0.01, rtol=1e-9)
+
+
+def _rotvec(R):
+    """Rotation vectors (n, 3) of rotation matrices (n, 3, 3) (scipy as an independent oracle)."""
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def test_orientation_follows_the_warp_with_the_chain_rule():
+    doc = {'name': 'tilt', 'feed_m_min': 12, 'accel_m_s2': 2, 'start': [0, 0, 1000], 'segments': [
+        {'line': {'to': [40, 0, 1000]}, 'orientation': {'type': 'rotary', 'a_deg': [0, 10], 'b_deg': [0, -5]}},
+        {'line': {'to': [40, 30, 1000]},
+         'orientation': {'type': 'rotary', 'a_deg': [10, 10], 'b_deg': [-5, 20]}},
+        {'arc': {'center': [40, 50, 1000], 'sweep_deg': -90}, 'feed_m_min': 6,
+         'orientation': {'type': 'rotary', 'a_deg': [10, 0], 'b_deg': [20, 0]}},
+        {'line': {'to': [60, 80, 1000]},
+         'orientation': {'type': 'axis_angle', 'axis': [0, 0, 1], 'from_deg': 0, 'to_deg': 200}},
+    ]}
+    task = task_from_document(doc)
+    assert task.junction_speeds_mm_s[1] == 0.0           # 90 deg corner: stop
+    h = 1e-6
+    t = np.linspace(2 * h, task.duration_s - 2 * h, 3001)
+    s, sp, sm = task.evaluate(t), task.evaluate(t + h), task.evaluate(t - h)
+    # omega (base frame): R(t+h) R(t-h)^T = exp([omega] 2h)
+    w_fd = _rotvec(np.einsum('nij,nkj->nik', sp.R, sm.R)) / (2 * h)
+    assert_allclose(s.omega_rad_s, w_fd, rtol=0, atol=1e-7 * np.abs(s.omega_rad_s).max())
+    alpha_fd = (sp.omega_rad_s - sm.omega_rad_s) / (2 * h)
+    assert_allclose(s.alpha_rad_s2, alpha_fd, rtol=0, atol=1e-5 * np.abs(s.alpha_rad_s2).max())
+    # the rotation is continuous everywhere and at rest at both ends
+    ends = task.evaluate([0.0, task.duration_s])
+    assert_allclose(ends.omega_rad_s, 0.0, atol=1e-15)
+    assert_allclose(ends.R[0], np.eye(3), atol=1e-15)
+    # the last segment turns 200 deg about z: at its end R = Rot(z, 200 deg)
+    c, sn = math.cos(math.radians(200)), math.sin(math.radians(200))
+    assert_allclose(ends.R[1], [[c, -sn, 0], [sn, c, 0], [0, 0, 1]], atol=1e-12)
+    # the tool axis is +z rotated by Rx(10 deg) Ry(-5 deg) at the end of segment 0
+    R = task.evaluate([task.start_times_s[1]]).R[0]
+    ca, sa, cb, sb = math.cos(math.radians(10)), math.sin(math.radians(10)), math.cos(math.radians(-5)), \
+        math.sin(math.radians(-5))
+    Rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    assert_allclose(R, Rx @ Ry, atol=1e-12)

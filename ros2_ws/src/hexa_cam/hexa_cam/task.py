@@ -408,11 +408,8 @@ def _orientation_spec(r: _Reader, value, path) -> dict:
         out['from_deg'] = r.angle(m['from_deg'], path + ('from_deg',)) if 'from_deg' in m else 0.0
         out['to_deg'] = r.angle(m['to_deg'], path + ('to_deg',))
     else:
-        a = np.array(r.direction(m['from_axis'], path + ('from_axis',)))
-        b = np.array(r.direction(m['to_axis'], path + ('to_axis',)))
-        if a @ b / (np.linalg.norm(a) * np.linalg.norm(b)) < -1.0 + 1e-12:
-            r.fail(path, 'from_axis and to_axis are opposite: the slerp between them is undefined')
-        out['from_axis'], out['to_axis'] = a.tolist(), b.tolist()
+        out['from_axis'] = r.direction(m['from_axis'], path + ('from_axis',))
+        out['to_axis'] = r.direction(m['to_axis'], path + ('to_axis',))
     return out
 
 

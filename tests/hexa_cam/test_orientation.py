@@ -138,7 +138,7 @@ def test_axis_angle_ends_and_rates(seed, duration):
     assert_allclose(o.omega(u), np.broadcast_to(o.axis_base * o.angle_rad / duration, (7, 3)), atol=1e-15)
 
 
-@pytest.mark.parametrize('angle', [math.pi - 1e-9, math.pi, 1e-9])
+@pytest.mark.parametrize('angle', [math.pi - 1e-9, math.pi, 1e-9, 0.0])
 def test_axis_angle_near_pi_and_zero(angle):
     R0 = Rotation.from_rotvec([0.2, -0.4, 0.1]).as_matrix()
     q = np.array([2.0, -1.0, 2.0]) / 3.0
@@ -146,7 +146,11 @@ def test_axis_angle_near_pi_and_zero(angle):
     o = AxisAngle(R0, R1, 1.5)
     assert o.angle_rad == pytest.approx(angle, abs=1e-13)
     assert_allclose(o.rotation(1.5), R1, atol=1e-13)
-    assert_allclose(np.abs(o.axis_body @ q), 1.0, atol=1e-12)
+    if angle > 0.0:
+        assert_allclose(np.abs(o.axis_body @ q), 1.0, atol=1e-12)
+    else:
+        assert_allclose(o.omega(0.7), 0.0, atol=0)
+        assert_allclose(o.rotation(0.7), R0, atol=1e-15)
     check_rates(o, n=9)
 
 

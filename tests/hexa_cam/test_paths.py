@@ -288,7 +288,8 @@ def test_arc_distance_closed_form_against_brute_force():
     rng = np.random.default_rng(1)
     arcs = [Arc.from_center(**PAPER_ARC, feed_mm_s=F),
             Arc([0.0, 0.0, 0.0], 20.0, 1.0, -4.0, F, plane='zx'),
-            Arc([1.0, 2.0, 3.0], 5.0, -2.0, 8.0, F, plane='yz')]
+            Arc([1.0, 2.0, 3.0], 5.0, -2.0, 8.0, F, plane='yz'),
+            Helix([1.0, 2.0, 3.0], [9.0, -4.0, 3.0], -2.5, 0.0, F, axis=(1.0, 2.0, 3.0))]   # planar, tilted
     for arc in arcs:
         span = 2.0 * arc.radius_mm
         p = arc.center_mm + rng.uniform(-span, span, (25, 3))
@@ -376,7 +377,13 @@ def test_spiral_minimum_radius_errors_name_the_radius():
     assert r_acc == pytest.approx(F * F / 5000.0, rel=0.02)           # ~ F^2 / a for small pitch
     # measured acceleration at the end of an admissible spiral stays under the limit
     s = Spiral([0, 0, 0], 80.0, 60.0, 6 * math.pi, F, accel_max_mm_s2=5000.0)
-    a = np.linalg.norm(s.acceleration(np.linspace(0, s.duration_s, 400)), axis=1)
+    u = np.linspace(0, s.duration_s, 400)
+    a = np.linalg.norm(s.acceleration(u), axis=1)
+    r = np.linalg.norm(s.position(u), axis=1)
+    k = 20.0 / (6 * math.pi)
+    kappa = (r ** 2 + 2 * k * k) / (r ** 2 + k * k) ** 1.5                  # Archimedean spiral curvature
+    assert_allclose(s.curvature(u), kappa, rtol=1e-10)
+    assert_allclose(a, F * F * kappa, rtol=1e-10)
     assert a.max() == pytest.approx(s.max_accel_mm_s2, rel=1e-6)
     assert a.max() < 5000.0
 

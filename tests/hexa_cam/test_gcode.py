@@ -15,12 +15,8 @@ PROGRAMS = Path(__file__).parent / 'programs'
 NAMES = sorted(p.stem for p in PROGRAMS.glob('*.nc'))
 TOL_MM = 1e-9
 
-try:  # the Task-level checks need hexa_cam.task and what it builds on
-    from hexa_cam import task as task_module
-    from hexa_cam.task import TaskError, load_task, task_from_document
-except ImportError:
-    task_module = None
-needs_task = pytest.mark.skipif(task_module is None, reason='hexa_cam.task is not importable yet')
+from hexa_cam import task as task_module
+from hexa_cam.task import TaskError, load_task, task_from_document
 
 # --------------------------------------------------------------------------------- documents
 
@@ -323,7 +319,6 @@ def test_stray_bytes_are_errors_outside_comments(tmp_path):
 # ------------------------------------------------------------------------ Task-level checks
 
 
-@needs_task
 def test_limits_agree_with_the_task_document():
     assert gcode.ZERO_MOVE_TOL_MM == task_module.MIN_SEGMENT_MM
     assert gcode.RAPID_M_MIN == task_module.RAPID_M_MIN_DEFAULT
@@ -347,7 +342,6 @@ def assert_same_motion(a, b, n=4001):
     assert np.array_equal(sa.segment_index, sb.segment_index)
 
 
-@needs_task
 @pytest.mark.parametrize('name', NAMES)
 def test_program_gives_the_task_of_its_twin(name):
     from_gcode = load_task(PROGRAMS / f'{name}.nc')
@@ -357,7 +351,6 @@ def test_program_gives_the_task_of_its_twin(name):
     assert_same_motion(from_gcode, from_yaml)
 
 
-@needs_task
 def test_r_form_matches_the_task_radius_form():
     # the task document's own R form (hexa_cam.paths) against the centre this front end computes
     body = 'G21 G90\nG0 X20 Y0 Z0\nG2 X30 Y0 R-10 F1200\nG3 X40 Y10 R10\n'
@@ -367,7 +360,6 @@ def test_r_form_matches_the_task_radius_form():
     assert_same_motion(parse_gcode(body, name='r'), task_from_document(by_hand))
 
 
-@needs_task
 def test_parse_gcode_end_point():
     task = parse_gcode((PROGRAMS / 'helix.nc').read_text(), 'helix.nc')
     end = task.evaluate(np.array([task.duration_s])).position_mm[0]
@@ -392,3 +384,23 @@ def test_task_errors_come_back_as_gcode_errors(monkeypatch):
     with pytest.raises(GcodeError) as info:
         parse_gcode(HEAD + 'G1 X1 F100\n', 'p.nc')
     assert str(info.value) == 'p.nc: feed_m_min: boom'
+
+
+def test_plane_directions_as_seen_from_the_positive_normal():
+    # G18 G3 from (0,0,0) about (10,0,0) to (10,0,10): a positive turn about +Y passes x = 10 - 5 sqrt 2
+    # on its way; G19 G2 from (10,0,10) about y = z = 10, clockwise seen from +X, passes y = 10 - 5 sqrt 2.
+    task = load_gcode(PROGRAMS / 'planes.nc')
+    s = 5 * math.sqrt(2)
+    first, second = task.segments[0], task.segments[1]
+    assert_allclose(first.position(np.array([first.duration_s / 2]))[0], [10 - s, 0, s], rtol=0, atol=1e-9)
+    assert_allclose(second.position(np.array([second.duration_s / 2]))[0], [10, 10 - s, 10 + s], rtol=0, atol=1e-9)
+    third = task.segments[2]         # full circle about +X advancing 10 mm along X
+    assert_allclose(third.length_mm, math.hypot(2 * math.pi * 5, 10), rtol=1e-12)
+
+
+def test_load_task_reads_gcode_and_overrides_cutting_feeds():
+    task = load_task(str(PROGRAMS / 'pocket.nc'), feed_m_min=45)
+    assert task.rapid == (False,) * 11 + (True,)
+    assert_allclose(task.feeds_mm_s, [45e3 / 60] * 11 + [60e3 / 60], rtol=1e-15)
+    with pytest.raises(GcodeError):
+        load_task(str(PROGRAMS / 'pocket.yaml').replace('.yaml', '.missing.nc'))

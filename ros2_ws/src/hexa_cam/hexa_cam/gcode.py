@@ -14,15 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hexa_cam import paths
-
-try:
-    from hexa_cam.task import TaskError, task_from_document
-except ImportError:  # TEMPORARY: hexa_cam.task cannot be imported yet (its dependencies are not there)
-    class TaskError(ValueError):
-        pass
-
-    def task_from_document(doc, source='<document>'):
-        raise TaskError(f'{source}: hexa_cam.task is not available yet')
+from hexa_cam.task import TaskError, task_from_document
 
 MM_PER_INCH = 25.4
 # Centre-form arcs: start and end radii may differ by this much (after unit conversion),

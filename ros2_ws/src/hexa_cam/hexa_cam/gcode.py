@@ -42,8 +42,6 @@ ZERO_ANGLE_TOL_DEG = 1e-12
 # No G-code number is meaningful beyond this magnitude; larger ones are typing errors.
 MAX_NUMBER = 1e9
 
-GCODE_SUFFIXES = ('.nc', '.ngc', '.gcode', '.tap')
-
 _NUMBER = re.compile(r'[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)\Z')
 _NUMBER_CHARS = frozenset('+-.0123456789')
 _WHITESPACE = frozenset(' \t\r\f\v')
@@ -52,11 +50,12 @@ _ROTARY = ('A', 'B')
 _VALUE_LETTERS = frozenset('FSTPQRIJKXYZAB')
 
 # Planes: (document name, in-plane axis indices (u, v) with u x v = +normal, normal index,
-# centre-offset letters for u and v, the offset letter that does not belong).
+# centre-offset letters for u and v). Angles run from u towards v, so G3 (ccw seen from +normal)
+# is a positive turn in (u, v) in every plane.
 _PLANES = {
-    'G17': ('xy', (0, 1), 2, ('I', 'J'), 'K'),
-    'G18': ('zx', (2, 0), 1, ('K', 'I'), 'J'),
-    'G19': ('yz', (1, 2), 0, ('J', 'K'), 'I'),
+    'G17': ('xy', (0, 1), 2, ('I', 'J')),
+    'G18': ('zx', (2, 0), 1, ('K', 'I')),
+    'G19': ('yz', (1, 2), 0, ('J', 'K')),
 }
 
 # Supported G codes: code -> (modal group, what it sets). Group 'non_modal' is group 0.
@@ -223,7 +222,7 @@ class _Interpreter:
 
     # -- lexical level ---------------------------------------------------------------------
 
-    def tokenize(self, raw: str, lineno: int) -> tuple[list[_Word], bool, bool]:
+    def tokenize(self, raw: str, lineno: int) -> tuple[list[_Word], int | None, bool]:
         """Words of one line; whitespace is insignificant outside comments (RS-274/NGC)."""
         chars = []
         i, n = 0, len(raw)
@@ -246,11 +245,11 @@ class _Interpreter:
             if c not in _WHITESPACE:
                 chars.append((c, i + 1))
             i += 1
-        block_delete = bool(chars) and chars[0][0] == '/'
+        block_delete = chars[0][1] if chars and chars[0][0] == '/' else None   # its column
         if block_delete:
             chars = chars[1:]
         if len(chars) == 1 and chars[0][0] == '%' and not block_delete:
-            return [], False, True
+            return [], None, True
         words = []
         k = 0
         while k < len(chars):
@@ -304,7 +303,7 @@ class _Interpreter:
                 return
             if block_delete:
                 self.report.entries.append(ReportEntry(
-                    lineno, 1, '/', 'word', 'block delete switch is off: the line is executed'))
+                    lineno, block_delete, '/', 'word', 'block delete switch is off: the line is executed'))
             if not words:
                 continue
             self.seen_code = True
@@ -562,7 +561,7 @@ class _Interpreter:
             self.error(lineno, anchor.column, f'coordinate beyond ±{MAX_COORD_MM:g} mm')
 
     def arc(self, new: _Move, clockwise, v, lineno, anchor):
-        name, (iu, iv), normal, (lu, lv), _ = _PLANES[self.plane]
+        name, (iu, iv), normal, (lu, lv) = _PLANES[self.plane]
         start, end = self.position, list(new.end)
         su, sv, eu, ev = start[iu], start[iv], end[iu], end[iv]
         turns = 1

@@ -64,6 +64,9 @@ def test_rotation_from_tool_axis_special_cases():
     assert_allclose(rotation_from_tool_axis([0.0, 0.0, -1.0]), np.diag([1.0, -1.0, -1.0]), atol=1e-15)
     near = rotation_from_tool_axis([0.0, 1e-9, -1.0])           # continuous with the exact -z choice
     assert_allclose(near, np.diag([1.0, -1.0, -1.0]), atol=2e-9)
+    tiny = rotation_from_tool_axis([0.0, 1.25841166e-158, -1.0])  # |z x n|^2 underflows (found by hypothesis)
+    assert np.all(np.isfinite(tiny))
+    assert_allclose(tiny, np.diag([1.0, -1.0, -1.0]), atol=1e-15)
     stack = rotation_from_tool_axis([[0.0, 0.0, 2.0], [3.0, 0.0, 0.0]])
     assert stack.shape == (2, 3, 3)
     assert_allclose(stack[1] @ [0, 0, 1], [1, 0, 0], atol=1e-15)

@@ -79,20 +79,25 @@ def axis_angle(R) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rotation_between(a, b) -> np.ndarray:
-    """Minimal rotation taking unit vector a to unit vector b, (..., 3) -> (..., 3, 3):
-    R = I + [v]x + [v]x^2 / (1 + c) with v = a x b, c = a . b; for c < 0 the factor is computed as
-    (1 - c) / |v|^2, which keeps full precision near the antiparallel case. Exactly opposite vectors turn
-    by pi about the coordinate axis least aligned with a, made perpendicular to it."""
+    """Minimal rotation taking unit vector a to unit vector b, (..., 3) -> (..., 3, 3), with v = a x b,
+    c = a . b: R = I + [v]x + [v]x^2 / (1 + c) for c >= 0; for c < 0 the same matrix is written
+    I + [v]x + (1 - c)(w w^T - I) with w = v / |v| (normalized after scaling, so tiny |v| neither loses
+    precision nor overflows). Exactly opposite vectors turn by pi about the coordinate axis least aligned
+    with a, made perpendicular to it."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     a, b = np.broadcast_arrays(a, b)
     v = np.cross(a, b)
     c = np.einsum('...i,...i->...', a, b)
-    v2 = np.einsum('...i,...i->...', v, v)
-    factor = np.where(c >= 0.0, 1.0 / (1.0 + np.abs(c)), (1.0 - c) / np.where(v2 > 0.0, v2, 1.0))
     K = skew(v)
-    R = np.eye(3) + K + factor[..., None, None] * (K @ K)
-    opposite = (v2 == 0.0) & (c < 0.0)
+    scale = np.max(np.abs(v), axis=-1, keepdims=True)
+    opposite = (scale[..., 0] == 0.0) & (c < 0.0)
+    w = v / np.where(scale > 0.0, scale, 1.0)
+    w = w / np.where(scale > 0.0, np.linalg.norm(w, axis=-1, keepdims=True), 1.0)
+    ww = w[..., :, None] * w[..., None, :] - np.eye(3)
+    near = (1.0 / (1.0 + np.abs(c)))[..., None, None] * (K @ K)
+    far = (1.0 - c)[..., None, None] * ww
+    R = np.eye(3) + K + np.where((c >= 0.0)[..., None, None], near, far)
     if np.any(opposite):
         ao = a[opposite]
         helper = np.eye(3)[np.argmin(np.abs(ao), axis=-1)]

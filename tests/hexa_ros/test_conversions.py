@@ -35,11 +35,11 @@ def test_trajectory_round_trip_is_bit_exact_with_ns_times():
     assert v2.shape == (0, 1)
 
 
-def test_pose_round_trip_matches_scipy_quaternion_round_trip():
-    R = Rotation.from_rotvec([0.1, -0.2, 0.3]).as_matrix()
+def test_pose_round_trip_carries_the_quaternion_exactly():
+    q = Rotation.from_rotvec([0.1, -0.2, 0.3]).as_quat()
     pos = np.array([500.0, 20.0, 1200.123456789])
-    stamp, p, R2 = c.pose_arrays(roundtrip(c.pose_stamped(42, pos, R)))
+    stamp, p, q2 = c.pose_arrays(roundtrip(c.pose_stamped(42, pos, q)))
     assert stamp == 42
     assert_array_equal(p, pos)
-    assert_array_equal(R2, Rotation.from_quat(Rotation.from_matrix(R).as_quat()).as_matrix())
-    assert_allclose(R2, R, atol=1e-15)
+    assert_array_equal(q2, q)
+    assert_allclose(c.quaternion_to_matrix(q2)[0], Rotation.from_rotvec([0.1, -0.2, 0.3]).as_matrix(), atol=1e-15)

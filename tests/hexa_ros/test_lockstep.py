@@ -53,6 +53,15 @@ def test_raw_stamp_reads_header_without_deserializing():
     g = TickGrid.from_periods(0.001)
     ns = g.stamp_ns(987_654)
     js = conversions.joint_state(ns, conversions.LEG_NAMES, range(6))
-    pose = conversions.pose_stamped(ns, [1.0, 2.0, 3.0], [[1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    pose = conversions.pose_stamped(ns, [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0])
     assert raw_stamp_ns(serialize_message(js)) == ns
     assert raw_stamp_ns(serialize_message(pose)) == ns
+
+
+def test_block_ticks_matches_the_follower_rule():
+    from hexa_cnc.follower import samples_per_interval
+    from hexa_ros.lockstep import block_ticks
+    for T_p in (0.005, 0.010, 0.020, 0.0025, 0.003, 0.007, 0.1):
+        for T_s in (0.001, 0.0005, 0.0001, 0.0007, 0.003):
+            if T_s <= T_p:
+                assert block_ticks(T_p, T_s) == samples_per_interval(T_p, T_s), (T_p, T_s)

@@ -1,8 +1,9 @@
 """numpy <-> ROS messages, exact in both directions (float64 fields, integer-ns stamps).
 
 Units on the wire are the core's: millimetres, mm/s, radians (see docs/topics.md). Poses
-travel as quaternions; pose_from_msg applies the same scipy round trip the in-process
-runner applies (hexa_eval.runner), so the graph and `hexa sim` see identical floats.
+travel as quaternions computed by the plant core, exactly as the in-process runner
+stores them (hexa_eval.runner.Ticks.quaternion), so the graph and `hexa sim` evaluate
+identical floats.
 """
 from __future__ import annotations
 
@@ -52,24 +53,29 @@ def joint_state_arrays(msg: JointState) -> tuple[int, np.ndarray, np.ndarray]:
             np.asarray(msg.velocity, dtype=np.float64))
 
 
-def pose_stamped(stamp_ns: int, position_mm, R, frame_id: str = BASE_FRAME) -> PoseStamped:
+def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str = BASE_FRAME) -> PoseStamped:
+    """Tool pose; the plant computes the quaternion (hexa_plant.kinematics) as the runner does."""
     msg = PoseStamped()
     msg.header.stamp = time_msg(stamp_ns)
     msg.header.frame_id = frame_id
     p = np.asarray(position_mm, dtype=np.float64).reshape(3)
     msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
-    q = Rotation.from_matrix(np.asarray(R, dtype=np.float64).reshape(3, 3)).as_quat()  # x y z w
+    q = np.asarray(quaternion_xyzw, dtype=np.float64).reshape(4)
     o = msg.pose.orientation
     o.x, o.y, o.z, o.w = (float(v) for v in q)
     return msg
 
 
 def pose_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:
-    """(stamp ns, position_mm (3,), R (3,3)) — R via scipy from the quaternion."""
+    """(stamp ns, position_mm (3,), quaternion x y z w (4,)) exactly as carried."""
     p = msg.pose.position
     o = msg.pose.orientation
-    R = Rotation.from_quat([o.x, o.y, o.z, o.w]).as_matrix()
-    return time_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=np.float64), R
+    return (time_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=np.float64),
+            np.array([o.x, o.y, o.z, o.w], dtype=np.float64))
+
+
+def quaternion_to_matrix(q_xyzw) -> np.ndarray:
+    return Rotation.from_quat(np.asarray(q_xyzw, dtype=np.float64).reshape(-1, 4)).as_matrix()
 
 
 def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None) -> JointTrajectory:
@@ -78,7 +84,7 @@ def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=No
     msg.header.stamp = time_msg(stamp_ns)
     msg.joint_names = list(names)
     pos = np.asarray(position, dtype=np.float64)
-    pos = pos.reshape(len(times_ns), -1)
+    pos = pos.reshape(len(times_ns), len(msg.joint_names))
     vel = None if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(pos.shape)
     acc = None if accel is None else np.asarray(accel, dtype=np.float64).reshape(pos.shape)
     points = []

@@ -30,6 +30,21 @@ REPUBLISH_S = 0.05
 WATCHDOG_S = 5.0
 
 
+# T_p/T_s this close (relative) to an integer is that integer (0.010/0.001 = 9.999999999999998).
+RATIO_SNAP_REL = 1e-9
+
+
+def block_ticks(T_p_s: float, T_s_s: float) -> int:
+    """N = floor(T_p/T_s) with float snapping: hexa_cnc.follower.samples_per_interval's rule,
+    here so that nodes outside hexa_cnc (the plant) derive the same tick grid."""
+    ratio = T_p_s / T_s_s
+    nearest = round(ratio)
+    n = nearest if abs(ratio - nearest) <= RATIO_SNAP_REL * ratio else math.floor(ratio)
+    if n < 1:
+        raise ValueError(f'T_s_s: servo period {T_s_s!r} s exceeds the path period T_p={T_p_s!r} s')
+    return int(n)
+
+
 def seconds_to_ns(seconds: float) -> int:
     """Exact period in ns; periods are given in seconds with at most ns resolution."""
     return int(round(seconds * NS_PER_S))
@@ -41,6 +56,11 @@ class TickGrid:
     T_s_ns: int
     block_ticks: int = 1
     t0_ns: int = 0
+
+    @classmethod
+    def for_run(cls, T_p_s: float, T_s_s: float) -> 'TickGrid':
+        """The grid every node of one run shares (t0 aligned to the T_p block)."""
+        return cls.from_periods(T_s_s, block_ticks(T_p_s, T_s_s))
 
     @classmethod
     def from_periods(cls, T_s_s: float, block_ticks: int = 1) -> 'TickGrid':
@@ -188,6 +208,7 @@ class ClockOwner:
         self._timer = node.create_timer(republish_s, self._republish,
                                         clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self._republish_s = republish_s
+        self._finished = False
 
     @property
     def publisher(self):
@@ -205,8 +226,12 @@ class ClockOwner:
         self._pub.publish(msg)
         self._since.touch()
 
+    def finish(self) -> None:
+        """The run is over: no more republishing."""
+        self._finished = True
+
     def _republish(self) -> None:
-        if self.tick is not None and self._since.idle_s() >= self._republish_s:
+        if self.tick is not None and not self._finished and self._since.idle_s() >= self._republish_s:
             self._send()
 
     def destroy(self, node) -> None:

@@ -49,7 +49,7 @@ class ParamSpec:
         desc = ParameterDescriptor(name=self.name, type=self.ptype, read_only=self.read_only)
         text = self.description
         if self.choices:
-            text += f' (one of: {", ".join(self.choices)})'
+            text += f' (one of: {", ".join(map(str, self.choices))})'
         desc.description = text
         if self.low is not None and self.high is not None:
             if isinstance(self.default, float):
@@ -67,7 +67,7 @@ class ParamSpec:
             if not (self.low <= value <= self.high):
                 return f'{self.name}: {value!r} outside [{self.low}, {self.high}]'
         if self.choices is not None and value not in self.choices:
-            return f'{self.name}: {value!r} is not one of {", ".join(self.choices)}'
+            return f'{self.name}: {value!r} is not one of {", ".join(map(str, self.choices))}'
         return None
 
 

@@ -1,0 +1,83 @@
+"""cam: the CAM stage as a node. Publishes once, reliable + transient_local:
+/hexa/task (JSON task document), /hexa/nominal_path (theoretical path at T_c) and
+/hexa/setpoints (actuator set-point table at k T_p, nominal machine, with rates)."""
+from __future__ import annotations
+
+import json
+
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from hexa_cam.setpoints import check_task, setpoint_table, theoretical_path
+from hexa_cam.task import load_task
+from hexa_plant.config import load_machine
+from hexa_plant.kinematics import quaternions_from_matrices
+from hexa_ros import conversions, qos, topics
+from hexa_ros.lockstep import seconds_to_ns
+from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.runtime import node_main
+
+PARAMS = [
+    ParamSpec('task', 'paper-line', 'built-in task name or task/G-code file path'),
+    ParamSpec('machine', 'paper', 'built-in machine name or machine YAML path'),
+    ParamSpec('feed_m_min', 0.0, 'feedrate override in m/min (0: the task\'s own)', low=0.0, high=1000.0),
+    ParamSpec('T_p_s', 0.010, 'path-following cycle T_p [s]', low=1e-5, high=1.0),
+    ParamSpec('T_c_s', 0.0, 'CAM sampling period T_c [s] (0: the task\'s, else T_p)', low=0.0, high=1.0),
+    ParamSpec('chord_mm', -1.0, 'chord error E_c [mm] (negative: the task\'s)', low=-1.0, high=1e3),
+    ParamSpec('derivatives', 'analytic', 'set-point rates', choices=('analytic', 'finite')),
+    ParamSpec('cad_resolution_mm', 1e-4, 'CAD precision of the Cartesian points [mm] (0: off)',
+              low=0.0, high=10.0),
+]
+
+
+class Cam(Node):
+    def __init__(self, **kwargs):
+        super().__init__('cam', **kwargs)
+        p = declare_all(self, PARAMS)
+        task = load_task(p['task'], feed_m_min=p['feed_m_min'] or None)
+        machine = load_machine(p['machine'])
+        check_task(task, machine)
+        table = _setpoint_table(task, machine, p)
+        T_c = p['T_c_s'] or task.T_c_s or p['T_p_s']
+        chord = p['chord_mm'] if p['chord_mm'] >= 0 else task.chord_mm
+        path = theoretical_path(task, T_c, chord)
+        self._pubs = [self.create_publisher(String, topics.TASK, qos.TABLE),
+                      self.create_publisher(Path, topics.NOMINAL_PATH, qos.TABLE),
+                      self.create_publisher(type(_table_msg(table)), topics.SETPOINTS, qos.TABLE)]
+        self._pubs[0].publish(String(data=json.dumps(task.to_document())))
+        self._pubs[1].publish(_path_msg(path))
+        self._pubs[2].publish(_table_msg(table))
+        self.get_logger().info(f'{task.name}: {table.t_s.shape[0]} set-points, {path.n_points} path points')
+
+
+def _setpoint_table(task, machine, p):
+    # Same call as hexa_eval.runner.prepare (the CAD precision is an error source).
+    try:
+        return setpoint_table(task, machine, p['T_p_s'], derivatives=p['derivatives'],
+                              cad_resolution_mm=p['cad_resolution_mm'])
+    except TypeError:
+        return setpoint_table(task, machine, p['T_p_s'], derivatives=p['derivatives'])
+
+
+def _table_msg(table):
+    times_ns = [seconds_to_ns(t) for t in table.t_s]
+    return conversions.trajectory(0, conversions.LEG_NAMES, times_ns, table.length_mm,
+                                  table.velocity_mm_s, table.accel_mm_s2)
+
+
+def _path_msg(path) -> Path:
+    msg = Path()
+    msg.header.frame_id = conversions.BASE_FRAME
+    q = quaternions_from_matrices(path.R)
+    msg.poses = [conversions.pose_stamped(seconds_to_ns(t), path.position_mm[j], q[j])
+                 for j, t in enumerate(path.t_s)]
+    return msg
+
+
+def main(argv=None) -> int:
+    return node_main(Cam, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,130 @@
+"""recorder: every hexa topic (and /clock) into a rosbag2 bag with MCAP storage.
+
+Topics are discovered as they appear; each is read raw (the serialized bytes are written
+as delivered) with reliable keep-all QoS and the durability its publishers offer, so
+transient_local streams arrive complete even when the recorder matched late. The bag is
+closed when the run's summary has been recorded and the subscriptions have been quiet
+for QUIET_SCANS scan periods, or on SIGINT/SIGTERM after draining; either way it opens.
+"""
+from __future__ import annotations
+
+import json
+import time
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from hexa_eval.bag import BagWriter
+from hexa_ros import qos, topics
+from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.runtime import node_main
+
+SCAN_PERIOD_S = 0.1
+QUIET_SCANS = 3
+DRAIN_LIMIT_S = 5.0
+IGNORED = ('/rosout', '/parameter_events')
+
+PARAMS = [
+    ParamSpec('bag_dir', '', 'directory of the new bag (must not exist)'),
+    ParamSpec('prefixes', ['/hexa/', '/clock'], 'record topics whose names start with one of these'),
+]
+
+
+def observer_qos(publisher_infos) -> QoSProfile:
+    """Reliable keep-all, as durable as every publisher offers (else incompatible)."""
+    durable = bool(publisher_infos) and all(
+        i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in publisher_infos)
+    reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in publisher_infos)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
+
+
+class Recorder(Node):
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        p = declare_all(self, PARAMS)
+        if not p['bag_dir']:
+            raise ValueError('recorder: bag_dir: must name the directory of the new bag')
+        self.prefixes = tuple(p['prefixes'])
+        self.writer = BagWriter(p['bag_dir'])
+        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self._subs = {}
+        self._received = 0
+        self._seen_at_scan = 0
+        self._quiet_scans = 0
+        self._summary_seen = False
+        self._status_pub = self.create_publisher(String, topics.RECORDER_STATUS, qos.STATUS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(SCAN_PERIOD_S, self._scan, clock=steady)
+
+    @property
+    def closed(self) -> bool:
+        return self.writer.closed
+
+    def _wanted(self, name: str) -> bool:
+        return name not in IGNORED and name != topics.RECORDER_STATUS and name.startswith(self.prefixes)
+
+    def _scan(self) -> None:
+        if self.closed:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if name in self._subs or not self._wanted(name):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            self.writer.add_topic(name, types[0])
+            self._subs[name] = self.create_subscription(
+                _type_of(types[0]), name, self._make_callback(name), observer_qos(infos), raw=True)
+        quiet = self._received == self._seen_at_scan
+        self._seen_at_scan = self._received
+        self._quiet_scans = self._quiet_scans + 1 if quiet else 0
+        if self._summary_seen and self._quiet_scans >= QUIET_SCANS:
+            self.close()
+
+    def _make_callback(self, topic: str):
+        def on_message(data: bytes) -> None:
+            if self.closed:
+                return
+            self.writer.write(topic, self._wall.now().nanoseconds, data)
+            self._received += 1
+            if topic == topics.SUMMARY:
+                self._summary_seen = True
+        return on_message
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.writer.close()
+        doc = {'state': 'closed', 'path': str(self.writer.path), 'counts': dict(self.writer.counts)}
+        self._status_pub.publish(String(data=json.dumps(doc)))
+
+    def on_stop(self, executor) -> None:
+        """Drain what the middleware still holds, then close the bag."""
+        if self.closed:
+            return
+        t_end = time.monotonic() + DRAIN_LIMIT_S
+        idle = 0
+        while idle < QUIET_SCANS and time.monotonic() < t_end:
+            before = self._received
+            executor.spin_once(timeout_sec=SCAN_PERIOD_S / 2)
+            idle = idle + 1 if self._received == before else 0
+        self.close()
+
+
+def _type_of(name: str):
+    """Message class of 'pkg/msg/Type'."""
+    import importlib
+    pkg, _, typ = name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), typ)
+
+
+def main(argv=None) -> int:
+    return node_main(Recorder, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,91 @@
+"""Running hexa nodes: one node per process (the `ros2 run` entry points) or many nodes in
+one process on one executor (composed mode).
+
+Stopping is ours, not rclpy's: SIGINT/SIGTERM only set a flag, so a node still holding
+data (the recorder's open bag) can drain its subscriptions and close cleanly before the
+context goes down. A node may define on_stop(executor) for that.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from typing import Callable, Iterable
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from hexa_ros.env import apply_loopback_defaults
+from hexa_ros.params import ParameterError
+
+SPIN_SLICE_S = 0.05
+EXIT_BAD_PARAMETER = 2
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (or by code); checked between executor slices."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.signal = None
+
+    def __call__(self, signum=None, frame=None) -> None:
+        self.requested = True
+        self.signal = signum
+
+    def install(self) -> 'StopFlag':
+        signal.signal(signal.SIGINT, self)
+        signal.signal(signal.SIGTERM, self)
+        return self
+
+
+def spin_until(executor, done: Callable[[], bool], stop: StopFlag | None = None,
+               timeout_s: float | None = None) -> bool:
+    """Spin in slices until done() or stop or timeout; True when done() held."""
+    t_end = None if timeout_s is None else time.monotonic() + timeout_s
+    while not done():
+        if stop is not None and stop.requested:
+            return False
+        if t_end is not None and time.monotonic() > t_end:
+            return False
+        executor.spin_once(timeout_sec=SPIN_SLICE_S)
+    return True
+
+
+def stop_nodes(executor, nodes: Iterable) -> None:
+    for node in nodes:
+        hook = getattr(node, 'on_stop', None)
+        if hook is not None:
+            hook(executor)
+    for node in nodes:
+        executor.remove_node(node)
+        node.destroy_node()
+
+
+def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> int:
+    """Entry point body of one node process: loopback env, init, spin until signalled.
+
+    factory(context=...) builds the node; ParameterError becomes one line on stderr.
+    """
+    apply_loopback_defaults()
+    argv = sys.argv if argv is None else argv
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag().install()
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        try:
+            node = factory()
+        except (ParameterError, ValueError) as exc:
+            print(f'{exc}', file=sys.stderr)
+            return EXIT_BAD_PARAMETER
+        executor.add_node(node)
+        spin_until(executor, lambda: False, stop)
+    finally:
+        if node is not None:
+            stop_nodes(executor, [node])
+        executor.shutdown()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

@@ -946,11 +946,17 @@ def task_from_yaml(text: str, source: str = '<string>', *, feed_m_min=None) -> T
     """A task from YAML text; errors carry ``source:line:col``."""
     if not isinstance(text, str):
         raise TaskError(f'{source}: expected YAML text, got {type(text).__name__}')
+    return _from_source(_parsed(lambda: parse_yaml(text, source, TaskError), source), source, feed_m_min)
+
+
+def _parsed(parse, source: str) -> YamlSource:
     try:
-        src = parse_yaml(text, source, TaskError)
+        return parse()
+    except TaskError as exc:
+        # some PyYAML errors (reader errors: bad characters) span lines: keep the one-line rule
+        raise TaskError(' '.join(str(exc).split())) from None
     except RecursionError:
         raise TaskError(f'{source}: invalid YAML: nested too deeply (or a recursive alias)') from None
-    return _from_source(src, source, feed_m_min)
 
 
 def builtin_tasks() -> list[str]:
@@ -991,8 +997,4 @@ def load_task(name_or_path, *, feed_m_min=None) -> Task:
                         f'(expected {", ".join(_YAML_SUFFIXES + _GCODE_SUFFIXES)})')
     if not path.exists():
         raise TaskError(f'{text}: no such task file')
-    try:
-        src = read_yaml(path, TaskError)
-    except RecursionError:
-        raise TaskError(f'{text}: invalid YAML: nested too deeply (or a recursive alias)') from None
-    return _from_source(src, str(path), feed_m_min)
+    return _from_source(_parsed(lambda: read_yaml(path, TaskError), text), str(path), feed_m_min)

@@ -393,3 +393,65 @@ def test_core_imports_no_ros():
     code = "import sys, hexa_eval.metrics; print(any(m.startswith(('rclpy', 'matplotlib', 'rich')) for m in sys.modules))"
     out = subprocess.run([__import__("sys").executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# --- integration with hexa_cam (the nominal task and the theoretical polyline of §3.7) ----------
+
+def cam():
+    task_mod = pytest.importorskip("hexa_cam.task")
+    setpoints = pytest.importorskip("hexa_cam.setpoints")
+    return task_mod, setpoints
+
+
+def test_hexa_cam_paper_arc_offset_radially_and_vertically():
+    task_mod, setpoints = cam()
+    task = task_mod.load_task("paper-arc")
+    path = setpoints.theoretical_path(task)
+    t = np.arange(0.0, task.duration_s, T_S)
+    s = task.evaluate(t)
+    er = s.position_mm - np.array([100.0, 100.0, 700.0])
+    er[:, 2] = 0.0
+    er /= np.linalg.norm(er, axis=1)[:, None]
+    p_sim = s.position_mm + 3e-3 * er + np.array([0.0, 0.0, 4e-3])   # 3 µm out, 4 µm up
+    legs = lengths(len(t))
+    e = tick_errors(t, p_sim, s.R, s.position_mm, s.velocity_mm_s, s.R, legs, legs,
+                    deviation_mm=task.deviation, polyline=path)
+    moving = np.linalg.norm(s.velocity_mm_s, axis=1) > 0
+    assert not moving[0] and moving[1:].all()                 # rest-to-rest task: at rest at t = 0
+    assert_allclose(e.eps_um, 5.0, atol=ATOL_UM)
+    assert_allclose(e.eps_tang_um, 0.0, atol=ATOL_UM)          # the offset is normal to V
+    assert_allclose(e.eps_trans_um, 5.0, atol=ATOL_UM)
+    assert_allclose(e.ez_um, 4.0, atol=ATOL_UM)
+    assert_allclose(e.dev_um, 5.0, atol=1e-6)                  # distance to the circle: sqrt(3² + 4²)
+    # The chords lie inside the circle by a sagitta in [0, E_c]: the polyline deviation is
+    # sqrt((3 + sag)² + 4²), between 5 and sqrt((3 + E_c)² + 4²) µm.
+    e_c_um = task.chord_mm * 1000.0
+    assert e.dev_poly_um.min() >= 5.0 - 1e-6
+    assert e.dev_poly_um.max() <= math.hypot(3.0 + e_c_um, 4.0) + 1e-6
+    assert e.dev_poly_um.max() > 5.0 + 0.2 * e_c_um            # the chord error does show
+    assert_allclose(e.dNc_norm, 0.0, atol=0)
+    s_ = summarize(e, tolerance_um=5.0 + 1e-6)
+    assert s_.finish_um == pytest.approx(0.0, abs=ATOL_UM) and s_.within_tolerance
+
+
+def test_hexa_cam_paper_line_ahead_and_aside():
+    task_mod, setpoints = cam()
+    task = task_mod.load_task("paper-line")
+    path = setpoints.theoretical_path(task)
+    t = np.arange(0.0, task.duration_s + T_S / 2, T_S)
+    s = task.evaluate(t)
+    p_sim = s.position_mm + np.array([4e-3, 3e-3, 0.0])        # 4 µm ahead along +x, 3 µm aside
+    legs = lengths(len(t))
+    e = tick_errors(t, p_sim, s.R, s.position_mm, s.velocity_mm_s, s.R, legs, legs,
+                    deviation_mm=task.deviation, polyline=path)
+    moving = np.linalg.norm(s.velocity_mm_s, axis=1) > 0
+    assert_allclose(e.eps_tang_um[moving], 4.0, atol=ATOL_UM)
+    assert_allclose(e.eps_trans_um[moving], 3.0, atol=ATOL_UM)
+    assert_allclose(e.eps_tang_um[~moving], 0.0, atol=0)       # at rest at both ends
+    # Within the line the deviation is the 3 µm aside; past its end (x > 1500) it is the
+    # distance to the end point.
+    past = p_sim[:, 0] > 1500.0
+    assert past[-1] and not past[0]
+    expect = np.where(past, np.hypot((p_sim[:, 0] - 1500.0) * 1000.0, 3.0), 3.0)
+    assert_allclose(e.dev_um, expect, atol=1e-6)
+    assert_allclose(e.dev_poly_um, expect, atol=1e-6)           # a line's polyline is exact

@@ -156,6 +156,20 @@ def test_finite_differences_agree_with_analytic_rates_on_paper_arc():
     assert v_err >= 0.5 * T_p ** 2 / 6 * jerk
 
 
+def test_cad_resolution_rounds_the_cartesian_points():
+    task = load_task('paper-arc')
+    table = setpoint_table(task, PAPER, 10e-3, cad_resolution_mm=0.01)
+    exact = setpoint_table(task, PAPER, 10e-3)
+    s = task.evaluate(table.t_s)
+    rounded = np.round(s.position_mm * 100.0) / 100.0
+    assert np.abs(rounded - s.position_mm).max() <= 0.005 + 1e-12
+    assert_allclose(table.length_mm, leg_lengths_oracle(PAPER, rounded, s.R), rtol=1e-14)
+    difference = np.abs(table.length_mm - exact.length_mm)
+    assert 1e-4 < difference.max() <= 0.005 * math.sqrt(3) + 1e-9
+    with pytest.raises(ValueError, match='cad_resolution_mm'):
+        setpoint_table(task, PAPER, 10e-3, cad_resolution_mm=-1)
+
+
 def test_setpoint_table_input_checks():
     task = load_task('paper-line')
     with pytest.raises(ValueError, match='derivatives'):

@@ -237,20 +237,27 @@ def setpoint_times(task: Task, T_p_s: float) -> np.ndarray:
     return np.arange(steps + 1, dtype=float) * T
 
 
-def setpoint_table(task: Task, machine, T_p_s: float, *, derivatives: str = 'analytic') -> SetpointTable:
+def setpoint_table(task: Task, machine, T_p_s: float, *, derivatives: str = 'analytic',
+                   cad_resolution_mm: float = 0.0) -> SetpointTable:
     """Leg lengths of the nominal machine at t_k = k T_p and their rates (paper §2.7).
 
     derivatives='analytic': hexa_plant.kinematics.leg_rates from the task's V, omega, A, alpha (exact);
     'finite': differences of the length table alone, second order (central inside, one-sided at the
     ends), as a CNC given only positions would compute them.
+    cad_resolution_mm > 0 models the CAD file precision (paper §4.9): the Cartesian set-point positions
+    are rounded to multiples of it before the IKP (the orientation and the analytic rates are not).
     """
     if derivatives not in ('analytic', 'finite'):
         raise ValueError(f"derivatives: expected 'analytic' or 'finite', got {derivatives!r}")
+    resolution = float(cad_resolution_mm)
+    if not (math.isfinite(resolution) and resolution >= 0.0):
+        raise ValueError(f'cad_resolution_mm: expected a finite number >= 0, got {cad_resolution_mm!r}')
     t = setpoint_times(task, T_p_s)
     s = task.evaluate(t)
-    length = kinematics.ikp(machine, s.position_mm, s.R)
+    position = np.round(s.position_mm / resolution) * resolution if resolution > 0.0 else s.position_mm
+    length = kinematics.ikp(machine, position, s.R)
     if derivatives == 'analytic':
-        vel, acc = kinematics.leg_rates(machine, s.position_mm, s.R, s.velocity_mm_s, s.omega_rad_s,
+        vel, acc = kinematics.leg_rates(machine, position, s.R, s.velocity_mm_s, s.omega_rad_s,
                                         s.accel_mm_s2, s.alpha_rad_s2)
     else:
         vel, acc = _finite_rates(length, float(T_p_s))

@@ -77,9 +77,26 @@ def test_path_exaggerated_on_a_line_shows_the_scaled_error(tmp_path):
     assert ax.get_xlabel() == "x (mm)" and ax.get_ylabel() == "y (mm)"
 
     fig, factor = path_exaggerated_figure(nominal, sim, err_um, exaggeration=100.0, title="Line")
-    assert factor == 100.0 and fig.axes[0].get_title() == "Line: XY path, error exaggerated ×100"
+    assert factor == 100.0 and fig.axes[0].get_title() == "Line: XY path, transverse error exaggerated ×100"
     out = plot_path_exaggerated(nominal, sim, err_um, tmp_path / "line.png")
     assert_png(out, 7 * DPI, 7 * DPI)
+
+
+def test_along_path_error_is_drawn_only_with_component_full():
+    n = 201
+    x = np.linspace(500.0, 1500.0, n)
+    nominal = np.column_stack([x, np.full(n, 20.0), np.full(n, 1200.0)])
+    err_um = np.column_stack([np.full(n, -30.0), np.full(n, 1.0), np.zeros(n)])   # 30 µm late, 1 µm aside
+    sim = nominal + err_um / 1000.0
+    fig, factor = path_exaggerated_figure(nominal, sim, err_um)
+    assert factor == 50000.0                              # from the 1 µm transverse part only
+    shown = fig.axes[0].get_lines()[1].get_xydata()
+    assert_allclose(shown[:, 0], x, atol=1e-9)             # the lag is not drawn
+    assert_allclose(shown[:, 1], 20.0 + 50.0, atol=1e-9)
+    fig, factor = path_exaggerated_figure(nominal, sim, err_um, component="full")
+    assert factor == 1000.0                               # 0.05·1000 mm / 30.017 µm → 1665 → 1000
+    assert "×1000" in fig.axes[0].get_title() and "transverse" not in fig.axes[0].get_title()
+    assert_allclose(fig.axes[0].get_lines()[1].get_xydata()[:, 0], x - 30.0, atol=1e-9)
 
 
 def test_path_exaggerated_on_the_paper_arc(tmp_path):
@@ -118,6 +135,7 @@ def test_tick_errors_overview(tmp_path):
     (lambda: errors_vs_time_figure(None, {"a": (np.zeros(3), np.zeros(3))}), r"^plots: series\['a'\]: gives no times"),
     (lambda: path_exaggerated_figure(np.zeros((3, 3)), np.zeros((3, 2)), np.zeros((3, 3))), r"^plots: sim_mm: expected shape \(n, 3\)"),
     (lambda: path_exaggerated_figure(np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)), exaggeration=-1), r"^plots: exaggeration: "),
+    (lambda: path_exaggerated_figure(np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)), component="z"), r"^plots: component: "),
 ])
 def test_bad_plot_input_is_one_line(call, match):
     with pytest.raises(PlotError, match=match):

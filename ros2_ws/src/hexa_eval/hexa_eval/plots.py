@@ -20,6 +20,9 @@ DPI = 120
 # The auto exaggeration makes the largest XY error this fraction of the path's XY extent.
 EXAGGERATION_FRACTION = 0.05
 NICE_MANTISSAS = (1.0, 2.0, 5.0)
+EXAGGERATED_COMPONENTS = ("transverse", "full")
+# Nominal neighbours closer than this give no tangent direction.
+TANGENT_MIN_MM = 1e-12
 
 
 class PlotError(ValueError):
@@ -108,42 +111,68 @@ def nice_exaggeration(max_error_mm: float, extent_mm: float, fraction: float = E
     return float(best)
 
 
+def _xy_tangents(nominal: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Unit XY tangent (n,2) of the nominal curve at the vertex nearest each point; 0 where the
+    curve has no XY direction there (repeated points, vertical motion)."""
+    from scipy.spatial import cKDTree
+    if len(nominal) < 2:
+        return np.zeros((len(points), 2))
+    _, j = cKDTree(nominal[:, :2]).query(points[:, :2])
+    d = nominal[np.minimum(j + 1, len(nominal) - 1), :2] - nominal[np.maximum(j - 1, 0), :2]
+    norm = np.linalg.norm(d, axis=1)
+    return np.divide(d, norm[:, None], out=np.zeros_like(d), where=norm[:, None] > TANGENT_MIN_MM)
+
+
 def path_exaggerated_figure(nominal_mm: Any, sim_mm: Any, error_vec_um: Any, *,
-                            exaggeration: float | None = None, title: str | None = None) -> tuple[Figure, float]:
+                            exaggeration: float | None = None, title: str | None = None,
+                            component: str = "transverse") -> tuple[Figure, float]:
     """The path in the XY plane with the error multiplied by a factor (as the paper's Fig. 21).
 
-    Drawn: the nominal curve (m,3) and the simulated points (n,3) moved to P_th + factor·ε,
-    P_th = sim − ε. With no exaggeration given, the factor is the nice number making the
-    largest XY error EXAGGERATION_FRACTION of the path's XY extent. Returns (figure, factor).
+    Drawn: the nominal curve (m,3) and the simulated points (n,3) moved to P_th + factor·e,
+    P_th = sim − ε, e the XY part of ε: with component 'transverse' (default) only its part
+    across the nominal curve (an along-path lag, magnified, would slide points along the path
+    and hide the shape), with 'full' all of it. With no exaggeration given, the factor is the
+    nice number making the largest drawn error EXAGGERATION_FRACTION of the path's XY extent.
+    Returns (figure, factor).
     """
     nominal = _array(nominal_mm, (3,), "nominal_mm")
     sim = _array(sim_mm, (3,), "sim_mm")
     err_mm = _array(error_vec_um, (3,), "error_vec_um", len(sim)) / UM_PER_MM
+    if component not in EXAGGERATED_COMPONENTS:
+        raise _fail("component", f"must be one of {', '.join(EXAGGERATED_COMPONENTS)}, got {component!r}")
+    p_th = sim[:, :2] - err_mm[:, :2]
+    drawn = err_mm[:, :2].copy()
+    if component == "transverse":
+        tan = _xy_tangents(nominal, sim - err_mm)
+        drawn -= np.einsum("ij,ij->i", drawn, tan)[:, None] * tan
     if exaggeration is None:
         extent = float(np.max(np.ptp(np.vstack([nominal[:, :2], sim[:, :2]]), axis=0)))
-        factor = nice_exaggeration(float(np.max(np.linalg.norm(err_mm[:, :2], axis=1))), extent)
+        factor = nice_exaggeration(float(np.max(np.linalg.norm(drawn, axis=1))), extent)
     else:
         factor = float(exaggeration)
         if not math.isfinite(factor) or factor <= 0.0:
             raise _fail("exaggeration", f"must be a finite factor > 0, got {exaggeration!r}")
-    shown = (sim - err_mm) + factor * err_mm
+    shown = p_th + factor * drawn
+    what = "transverse error" if component == "transverse" else "error"
     fig = Figure(figsize=(7.0, 7.0), layout="constrained")
     ax = fig.subplots()
     ax.plot(nominal[:, 0], nominal[:, 1], color="0.4", lw=1.0, label="nominal")
-    ax.plot(shown[:, 0], shown[:, 1], color="tab:red", lw=0.8, label=f"simulated, error ×{factor:g}")
+    ax.plot(shown[:, 0], shown[:, 1], color="tab:red", lw=0.8, label=f"simulated, {what} ×{factor:g}")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize="small")
-    ax.set_title(f"{title + ': ' if title else ''}XY path, error exaggerated ×{factor:g}")
+    ax.set_title(f"{title + ': ' if title else ''}XY path, {what} exaggerated ×{factor:g}")
     return fig, factor
 
 
 def plot_path_exaggerated(nominal_mm: Any, sim_mm: Any, error_vec_um: Any, path: str | Path, *,
-                          exaggeration: float | None = None, title: str | None = None, dpi: int = DPI) -> Path:
+                          exaggeration: float | None = None, title: str | None = None,
+                          component: str = "transverse", dpi: int = DPI) -> Path:
     """Write path_exaggerated_figure as PNG; returns the path written."""
-    fig, _ = path_exaggerated_figure(nominal_mm, sim_mm, error_vec_um, exaggeration=exaggeration, title=title)
+    fig, _ = path_exaggerated_figure(nominal_mm, sim_mm, error_vec_um, exaggeration=exaggeration, title=title,
+                                     component=component)
     return _save(fig, path, dpi)
 
 

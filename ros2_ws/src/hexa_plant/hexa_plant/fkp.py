@@ -16,6 +16,7 @@ Poses are the tool point C (mm, base frame) and R (platform frame -> base frame)
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -52,6 +53,7 @@ EXACT_RESIDUAL_MAX_MM = 1e-9
 DEDUPLICATE_MM = 1e-6
 REFINE_MAX_ITER = 50
 NEWTON_BLOCK = 4096
+NEWTON_SMALL_BATCH = 4
 
 # Fixed probe vectors for the inverse-norm estimate: solved alongside the Newton step for free.
 _PROBES = np.random.default_rng(20240611).standard_normal((6, 2))
@@ -164,13 +166,85 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
     iterations = np.zeros(n, dtype=np.int64)
     residual = np.empty(n)
     condition = np.empty(n)
+    if n <= NEWTON_SMALL_BATCH:
+        # A tracking step solves one problem: plain small-array code, a fraction of the per-call
+        # overhead of the structure-of-arrays kernel.
+        b = np.asarray(machine.platform_mm, dtype=float)
+        A = np.asarray(machine.base_mm, dtype=float)
+        r = rotation_weight_mm(machine)
+        for k in range(n):
+            (position[k], R[k], converged[k], iterations[k], residual[k],
+             condition[k]) = _newton_one(b, A, r, lengths[k], p0[k], R0[k], tol_mm, max_iter)
     # Blocks small enough for the working set (~30 arrays of 6 x block doubles) to stay in cache.
-    for s in range(0, n, NEWTON_BLOCK):
+    for s in range(0, n if n > NEWTON_SMALL_BATCH else 0, NEWTON_BLOCK):
         e = min(n, s + NEWTON_BLOCK)
         (position[s:e], R[s:e], converged[s:e], iterations[s:e], residual[s:e],
          condition[s:e]) = _newton_block(machine, lengths[s:e], p0[s:e], R0[s:e], tol_mm, max_iter)
     jumped = (np.linalg.norm(position - p0, axis=1) > jump_mm) | (rotation_angle(R, R0) > jump_rad)
     return FkpResult(position, R, converged, iterations, residual, jumped, condition)
+
+
+def _newton_one(b, A, r, lengths, p0, R0, tol_mm, max_iter):
+    """The iteration of _newton_block for a single problem, with (6, 3) arrays."""
+    p = np.array(p0, dtype=float)
+    R = np.array(R0, dtype=float)
+    cond, res, it = np.inf, np.inf, 0
+    J = np.empty((6, 6))
+    rhs = np.empty((6, 1 + _PROBES.shape[1]))
+    rhs[:, 1:] = _PROBES
+    for it in range(max_iter + 1):
+        rb = b @ R.T                                                # R b_i, (6, 3)
+        legs = rb + (p - A)
+        norm = np.sqrt(np.einsum("ki,ki->k", legs, legs))
+        f = norm - lengths
+        res = float(np.max(np.abs(f)))
+        if not (res < np.inf) or float(np.max(np.abs(p))) > DIVERGED_MM:
+            break
+        if it > 0 and res <= tol_mm:
+            return p, _polar(R), bool(cond <= JACOBIAN_COND_MAX), it, res, cond
+        if it == max_iter:
+            break
+        unit = legs / norm[:, None]
+        J[:, :3] = unit
+        J[:, 3] = (rb[:, 1] * unit[:, 2] - rb[:, 2] * unit[:, 1]) / r
+        J[:, 4] = (rb[:, 2] * unit[:, 0] - rb[:, 0] * unit[:, 2]) / r
+        J[:, 5] = (rb[:, 0] * unit[:, 1] - rb[:, 1] * unit[:, 0]) / r
+        G = J.T @ J
+        rhs[:, 0] = -(J.T @ f)
+        try:
+            sol = np.linalg.solve(G, rhs)
+            cond = float(np.sqrt(np.trace(G) * np.sqrt(np.max(np.sum(sol[:, 1:] ** 2, axis=0)))))
+        except np.linalg.LinAlgError:
+            cond = np.inf
+        if not cond < np.inf:
+            cond = np.inf
+            continue                        # singular: stays put, then fails on its condition
+        dp, dth = sol[:3, 0], sol[3:, 0] / r
+        np_, nth = math.sqrt(dp @ dp), math.sqrt(dth @ dth)
+        scale = min(1.0, MAX_STEP_MM / np_ if np_ > 0 else 1.0, MAX_STEP_RAD / nth if nth > 0 else 1.0)
+        p = p + scale * dp
+        R = _exp_so3_one(scale * dth) @ R
+    return p, _polar(R), False, it, res, cond
+
+
+def _exp_so3_one(w: np.ndarray) -> np.ndarray:
+    """_exp_so3 for one rotation vector (3,) with scalar math."""
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    t2 = x * x + y * y + z * z
+    if t2 < 1e-8:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        t = math.sqrt(t2)
+        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+    c = 1.0 - b * t2
+    return np.array([[c + b * x * x, b * x * y - a * z, b * x * z + a * y],
+                     [b * x * y + a * z, c + b * y * y, b * y * z - a * x],
+                     [b * x * z - a * y, b * y * z + a * x, c + b * z * z]])
+
+
+def _polar(R: np.ndarray) -> np.ndarray:
+    """One Newton-Schulz step towards the nearest rotation (removes rounding drift)."""
+    return 1.5 * R - 0.5 * R @ R.T @ R
 
 
 def _newton_block(machine, lengths, p0, R0, tol_mm, max_iter):
@@ -192,7 +266,9 @@ def _newton_block(machine, lengths, p0, R0, tol_mm, max_iter):
     p_a, R_a, l_a = position, R, np.ascontiguousarray(lengths.T)    # (3, m), (3, 3, m), (6, m)
     cond_a = None
     for it in range(max_iter + 1):
-        rb = np.matmul(b, R_a)                                      # R b_i: (3, 6, m)
+        # einsum, not matmul: BLAS rounds a column differently with the stack size, and the
+        # plant needs a tick solved alone and inside a stack to give the same bits.
+        rb = np.einsum("kj,ijm->ikm", b, R_a, optimize=False)       # R b_i: (3, 6, m)
         legs = rb + p_a[:, None, :] - A
         norm = np.sqrt(legs[0] ** 2 + legs[1] ** 2 + legs[2] ** 2)  # (6, m)
         f = norm - l_a
@@ -239,11 +315,13 @@ def _newton_block(machine, lengths, p0, R0, tol_mm, max_iter):
             cond_a = np.sqrt(j_norm2 * np.max(np.sum(sol[:, 1:] ** 2, axis=0), axis=0) ** 0.5)
         cond_a[~np.isfinite(cond_a)] = np.inf
         condition[active] = cond_a
-        dp, dth = sol[0:3, 0], sol[3:6, 0] / r
+        step = sol[:, 0]
+        step[:, ~np.isfinite(cond_a)] = 0.0     # singular: stays put, then fails on its condition
+        dp, dth = step[0:3], step[3:6] / r
         with np.errstate(divide="ignore", invalid="ignore"):
             scale = np.minimum(1.0, np.minimum(MAX_STEP_MM / np.sqrt(np.sum(dp ** 2, axis=0)),
                                                MAX_STEP_RAD / np.sqrt(np.sum(dth ** 2, axis=0))))
-        scale[~np.isfinite(scale)] = 0.0   # singular step: stays put, then fails on its condition
+        scale[~np.isfinite(scale)] = 1.0   # zero step
         p_a = p_a + scale * dp
         R_a = _compose(_exp_so3(scale * dth), R_a)
 

@@ -196,8 +196,12 @@ def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progre
 
 def run_graph(config: SimConfig, *, mode: str = 'lockstep', composed: bool = False, bag_dir=None,
               replace: dict[str, str] | None = None, progress=None, domain_id: int | None = None,
-              stop_flag=None) -> SimResult:
-    """Run the node graph for config and return the result (see module docstring)."""
+              stop_flag=None, on_started=None) -> SimResult:
+    """Run the node graph for config and return the result (see module docstring).
+
+    stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
+    on_started({node: pid}) is called once every process has been started.
+    """
     if mode not in MODES:
         raise GraphError(f'--mode {mode}: expected one of {", ".join(MODES)}')
     if mode == 'realtime':
@@ -217,7 +221,8 @@ def run_graph(config: SimConfig, *, mode: str = 'lockstep', composed: bool = Fal
         if composed:
             summary_doc = _run_composed(specs, files, prep.n_ticks, progress, domain_id, stop_flag)
         else:
-            summary_doc = _run_processes(specs, files, work, prep.n_ticks, progress, domain_id, stop_flag)
+            summary_doc = _run_processes(specs, files, work, prep.n_ticks, progress, domain_id, stop_flag,
+                                         on_started)
         return _result(config, bag, summary_doc, time.perf_counter() - wall0)
     finally:
         shutil.rmtree(work, ignore_errors=True) if not keep_bag else shutil.rmtree(work / 'logs', ignore_errors=True)
@@ -233,7 +238,7 @@ def _result(config: SimConfig, bag: Path, summary_doc: dict, wall_s: float) -> S
     return from_bag
 
 
-def _run_processes(specs, files, work: Path, n_ticks, progress, domain_id, stop_flag) -> dict:
+def _run_processes(specs, files, work: Path, n_ticks, progress, domain_id, stop_flag, on_started) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -255,6 +260,8 @@ def _run_processes(specs, files, work: Path, n_ticks, progress, domain_id, stop_
         order = sorted(specs, key=lambda s: {'recorder': 0, 'evaluator': 1, 'plant': 3}.get(s.name, 2))
         for s in order:
             procs.start(s.name, argvs[s.name], env, work / 'logs' / f'{s.name}.log')
+        if on_started is not None:
+            on_started({n: p.pid for n, p in procs.procs.items()})
         _watch(lambda: executor.spin_once(timeout_sec=0.1), monitor, procs, n_ticks, progress, stop_flag)
         return monitor.summary
     finally:

@@ -28,7 +28,7 @@ from hexa_plant.errors import ErrorModel
 from hexa_plant.kinematics import quaternions_from_matrices
 from hexa_plant.plant_model import Plant
 from hexa_ros import conversions, qos, topics
-from hexa_ros.lockstep import WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop
+from hexa_ros.lockstep import WATCHDOG_S, ClockOwner, block_ticks, Inbox, Stopwatch, TickGrid, TickLoop
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -83,6 +83,10 @@ class PlantNode(Node):
                                                    qos.CONTROL) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
+        self.create_subscription(String, topics.TASK, self._on_task, qos.TABLE)
+        self.task = None
+        self.N = block_ticks(p['T_p_s'], p['T_s_s'])
+        self._seeds = {}        # block -> (positions (N,3), R (N,3,3)): the CAM pose at each tick
         self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
         self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -102,8 +106,26 @@ class PlantNode(Node):
             self._start_pose = (position, conversions.quaternion_to_matrix(q)[0])
             self._build()
 
+    def _on_task(self, msg: String) -> None:
+        if self.task is None:
+            # Newton seeds are the CAM's pose at each tick (hexa_eval.runner.block_seeds).
+            from hexa_cam.task import Task
+            self.task = Task.from_document(json.loads(msg.data))
+            self._build()
+
+    def _seed(self, k: int):
+        j, u = divmod(k, self.N)
+        if j not in self._seeds:
+            self._seeds = {}
+            t = np.asarray(j) * self.p['T_p_s'] + np.asarray(np.arange(self.N)) * self.p['T_s_s']
+            sample = self.task.evaluate(t)
+            self._seeds[j] = (sample.position_mm, sample.R)
+        p, R = self._seeds[j]
+        return p[u], R[u]
+
     def _build(self) -> None:
-        if self.core is not None or self._initial_lengths is None or self._start_pose is None:
+        if self.core is not None or self._initial_lengths is None or self._start_pose is None \
+                or self.task is None:
             return
         p = self.p
         self.core = Plant(self.machine, self.errors, p['seed'], p['T_s_s'], start_position_mm=self._start_pose[0],
@@ -148,7 +170,8 @@ class PlantNode(Node):
             return
         pos = np.array([cmds[i][0] for i in topics.AXES])
         vel = np.array([cmds[i][1] for i in topics.AXES])
-        motion, located = self.core.step(pos, vel)
+        seed_p, seed_R = self._seed(k)
+        motion, located = self.core.step(pos, vel, seed_p, seed_R)
         q = quaternions_from_matrices(located.R)[0]
         stamp = self.grid.stamp_ns(k)
         self._pub_js.publish(conversions.joint_state(stamp, conversions.LEG_NAMES, motion.measured_mm[0]))

@@ -1,0 +1,28 @@
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+INSTALL = ROOT / 'ros2_ws' / 'install'
+SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
+
+
+@pytest.fixture(scope='session', autouse=True)
+def ament_index():
+    """The colcon install prefixes on AMENT_PREFIX_PATH, as `source install/setup.bash` does."""
+    pkgs = ['hexa_ros', 'hexa_plant', 'hexa_cam', 'hexa_cnc', 'hexa_eval']
+    prefixes = [str(INSTALL / p) for p in pkgs if (INSTALL / p).is_dir()]
+    if len(prefixes) != len(pkgs):
+        pytest.skip('ros2_ws not built: run `make build` (colcon build --symlink-install)')
+    old = os.environ.get('AMENT_PREFIX_PATH', '')
+    os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(prefixes + ([old] if old else []))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    yield
+    os.environ['AMENT_PREFIX_PATH'] = old
+
+
+@pytest.fixture
+def short_config():
+    from hexa_eval.runner import SimConfig
+    return SimConfig(task=SHORT_LINE)

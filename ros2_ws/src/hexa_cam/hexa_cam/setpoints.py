@@ -20,7 +20,7 @@ import numpy as np
 from hexa_plant import kinematics
 
 from hexa_cam import paths
-from hexa_cam.task import Task, TaskError
+from hexa_cam.task import Task, TaskError, groups
 
 # Chord error of a non-circular interval: the curve is sampled at this many interior points, then the
 # largest distance to the chord is refined by golden-section search around the best sample.
@@ -97,6 +97,21 @@ def _planar_circle(seg) -> bool:
     return isinstance(seg, paths.Arc) and seg.rise_mm == 0.0
 
 
+def _vertex_chord_error(task: Task, ta, tb, pa, pb):
+    """Largest distance of the segment junctions strictly inside (ta, tb) to the chords [pa, pb]."""
+    m = ta.shape[0]
+    err = np.zeros(m)
+    starts = task.start_times_s[1:]
+    first = np.searchsorted(starts, ta, side='right')
+    count = np.maximum(np.searchsorted(starts, tb, side='left') - first, 0)
+    owner = np.repeat(np.arange(m), count)
+    if owner.size:
+        offset = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)
+        xj = task.evaluate(starts[first[owner] + offset]).position_mm
+        np.maximum.at(err, owner, _chord_distance(xj, pa[owner], pb[owner]))
+    return err
+
+
 def _sampled_chord_error(task: Task, ta, tb, pa, pb):
     """Largest distance of the curve on (ta, tb) to the chord [pa, pb], per interval: dense samples, the
     segment junctions inside the interval (corners are where the maximum sits), then golden-section
@@ -129,14 +144,7 @@ def _sampled_chord_error(task: Task, ta, tb, pa, pb):
         f1, f2 = np.where(left, fe, f2), np.where(left, f1, fe)
         x1, x2 = nx1, nx2
     err = np.maximum(err, np.maximum(f1, f2))
-    # junctions inside the interval
-    starts = task.start_times_s[1:]
-    for k, tj in enumerate(starts):
-        inside = (ta < tj) & (tj < tb)
-        if np.any(inside):
-            xj = task.evaluate(np.array([tj])).position_mm[0]
-            err[inside] = np.maximum(err[inside], _chord_distance(xj[None, :], pa[inside], pb[inside]))
-    return err
+    return np.maximum(err, _vertex_chord_error(task, ta, tb, pa, pb))
 
 
 def _chord_errors(task: Task, t: np.ndarray, pos: np.ndarray):
@@ -149,9 +157,10 @@ def _chord_errors(task: Task, t: np.ndarray, pos: np.ndarray):
     err = np.zeros(ta.shape[0])
     exact = np.zeros(ta.shape[0], dtype=bool)
     same = seg_a == seg_b
-    for k in np.unique(seg_a[same]):
+    in_one = np.flatnonzero(same)
+    for k, part in groups(seg_a[in_one]):
         seg = task.segments[k]
-        m = same & (seg_a == k)
+        m = in_one[part]
         if isinstance(seg, paths.Line):
             exact[m] = True          # a chord of a line is the line
         elif _planar_circle(seg):
@@ -159,6 +168,12 @@ def _chord_errors(task: Task, t: np.ndarray, pos: np.ndarray):
             theta = np.abs(seg.sweep_rad) * (ub[m] - ua[m]) / seg.duration_s
             err[m] = seg.radius_mm * (1.0 - np.cos(theta / 2.0))
             exact[m] = True
+    # an interval over a chain of lines only: the farthest curve point from the chord is a vertex
+    curved = np.cumsum([0] + [not isinstance(seg, paths.Line) for seg in task.segments])
+    polyline = ~exact & (curved[seg_b + 1] - curved[seg_a] == 0)
+    if np.any(polyline):
+        err[polyline] = _vertex_chord_error(task, ta[polyline], tb[polyline], pa[polyline], pb[polyline])
+        exact |= polyline
     rest = ~exact
     if np.any(rest):
         err[rest] = _sampled_chord_error(task, ta[rest], tb[rest], pa[rest], pb[rest])

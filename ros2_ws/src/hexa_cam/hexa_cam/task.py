@@ -137,6 +137,8 @@ class _Reader:
                 self.fail(path, f'missing required key {key!r}')
 
     def number(self, value, path, *, lo=None, hi=None, lo_open=True, what='a number'):
+        if type(value) is float and lo is None and hi is None and math.isfinite(value):
+            return value                                   # the common case, fast
         if isinstance(value, str) and _NUMBER_TEXT.match(value.strip()):
             value = float(value)
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
@@ -497,9 +499,11 @@ def _unit(v) -> np.ndarray:
 
 def _turn_angle(a: np.ndarray, b: np.ndarray) -> float:
     """Angle between two tangents (rad); NaN tangents (zero speed) count as a corner of 180 deg."""
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+    (a0, a1, a2), (b0, b1, b2) = (float(x) for x in a), (float(x) for x in b)
+    if not all(math.isfinite(x) for x in (a0, a1, a2, b0, b1, b2)):
         return math.pi
-    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+    cross = math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
+    return math.atan2(cross, a0 * b0 + a1 * b1 + a2 * b2)
 
 
 @dataclass
@@ -701,6 +705,14 @@ def _unwarp(tm: _Timing, i: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.clip(t_c, 0.0, Ta + Tc + Td)
 
 
+def groups(index: np.ndarray):
+    """(value, positions) for each distinct value of an int array, in O(n log n) (not one mask per value)."""
+    order = np.argsort(index, kind='stable')
+    values, first = np.unique(index[order], return_index=True)
+    for k, part in zip(values, np.split(order, first[1:])):
+        yield int(k), part
+
+
 # ================================================================================= the task
 
 @dataclass
@@ -820,8 +832,7 @@ class Task:
         R = np.empty((n, 3, 3))
         Wu = np.empty((n, 3))
         Lu = np.empty((n, 3))
-        for k in np.unique(i):
-            m = i == k
+        for k, m in groups(i):
             uk = u[m]
             seg, ori = self.segments[k], self.orientations[k]
             P[m] = seg.position(uk)
@@ -852,13 +863,13 @@ class Task:
         best_u = u.copy()
         for offset in (0, -1, 1):
             j = i + offset
-            valid = (j >= 0) & (j < n_seg)
-            for k in np.unique(j[valid]):
-                m = valid & (j == k)
-                guess = u[m] if offset == 0 else np.full(int(m.sum()), 0.0 if offset > 0 else self._timing.tau[k])
+            valid = np.flatnonzero((j >= 0) & (j < n_seg))
+            for k, part in groups(j[valid]):
+                m = valid[part]
+                guess = u[m] if offset == 0 else np.full(m.size, 0.0 if offset > 0 else self._timing.tau[k])
                 dist, uk = self.segments[k].distance(p[m], guess)
                 better = dist < best[m]
-                idx = np.flatnonzero(m)[better]
+                idx = m[better]
                 best[idx] = dist[better]
                 best_seg[idx] = k
                 best_u[idx] = uk[better]
@@ -890,10 +901,18 @@ def _check_orientation_continuity(r: _Reader, pieces: list):
 def _build(r: _Reader, normal: dict, source: str) -> Task:
     pieces = []
     current = np.array(normal['start'], dtype=float)
+    constant = {}      # a constant orientation does not depend on the segment: build each axis once
     for k, spec in enumerate(normal['segments']):
         path = ('segments', k)
         seg = _build_segment(r, spec, path, current)
-        ori = _build_orientation(r, spec['orientation'], seg.duration_s, path + ('orientation',))
+        o = spec['orientation']
+        key = tuple(o['axis']) if o['type'] == 'constant' else None
+        if key is not None and key in constant:
+            ori = constant[key]
+        else:
+            ori = _build_orientation(r, o, seg.duration_s, path + ('orientation',))
+            if key is not None:
+                constant[key] = ori
         kind = next(g for g in _GEOMETRY if g in spec)
         origin = spec.get('source', f'segments[{k}]')
         pieces.append(_Piece(seg, ori, spec['orientation'], seg.feed_mm_s, spec['rapid'], kind, origin, k))

@@ -81,6 +81,20 @@ def test_chord_error_never_exceeds_E_c(name, T_c, E_c):
         assert path.n_points == math.floor(task.duration_s / T_c) + 2     # a line needs no extra points
 
 
+def test_chord_error_on_a_polyline_of_many_short_lines():
+    # a G-code style circle of 400 lines (0.9 deg kinks, within a 1 deg corner tolerance: no stops)
+    angles = np.linspace(0.0, 2 * np.pi, 401)
+    pts = np.c_[50 * np.cos(angles), 50 * np.sin(angles), np.full(401, 1000.0)]
+    task = task_from_document({'feed_m_min': 10, 'corner_tol_deg': 1.0, 'start': pts[0].tolist(),
+                               'segments': [{'line': {'to': p.tolist()}} for p in pts[1:]]})
+    assert np.all(task.junction_speeds_mm_s[1:-1] > 0)
+    path = theoretical_path(task, 10e-3, 1e-3)
+    errors = max_chord_error(task, path)
+    assert errors.max() <= 1e-3 * (1 + 1e-9)
+    # the vertices bound the error: every interval holding a kink that breaks E_c was cut
+    assert path.n_points > math.floor(task.duration_s / 10e-3) + 2
+
+
 def test_theoretical_path_defaults_and_input_checks():
     task = load_task('paper-arc')
     path = theoretical_path(task)

@@ -319,19 +319,26 @@ def test_newton_solver_tracks_after_an_exact_start(paper, exact_cases):
 
 
 def test_newton_solver_falls_back_to_exact_on_a_jump(paper, exact_cases):
-    p, R, lengths, poses = exact_cases[2]             # the below-base mode
+    p, R, lengths, poses = exact_cases[0]
     solver = NewtonSolver()
     solver.started = True                              # as if tracking already
-    # previous pose is home (another branch, 2.5 m away): Newton converges near home, which is
-    # no jump, so use a previous pose between the branches that Newton leaves
-    prev = Pose(np.array([30.0, 40.0, -300.0]), R)
-    sol = solver.solve(paper, lengths, prev)
-    assert sol.fell_back and sol.method == "exact"
-    assert "newton" in sol.reason
-    closest = min(poses, key=lambda q: pose_distance(paper, q.position_mm, q.R, prev.position_mm, prev.R))
-    assert_allclose(sol.pose.position_mm, closest.position_mm, atol=1e-9)
-    assert sol.jumped == bool(np.linalg.norm(closest.position_mm - prev.position_mm) > JUMP_MM
-                              or rotation_angle(closest.R, prev.R) > JUMP_RAD)
+    # The legs moved as for a 100 mm step (a lost tick): Newton lands 100 mm from its seed, which
+    # the jump test cannot tell from a branch change, so the exact solver decides.
+    q = p + [100.0, 0.0, 0.0]
+    sol = solver.solve(paper, ikp(paper, q, R)[0], Pose(p, R))
+    assert sol.fell_back and sol.method == "exact" and sol.jumped
+    assert sol.reason == "newton jumped to another assembly mode"
+    assert_allclose(sol.pose.position_mm, q, atol=1e-9)
+
+
+def test_newton_solver_falls_back_to_exact_when_newton_fails(paper, exact_cases):
+    p, R, lengths, poses = exact_cases[2]              # the mode below the base
+    solver = NewtonSolver(max_iter=1)                  # one step cannot reach 1e-10 mm from 5 mm off
+    solver.started = True
+    sol = solver.solve(paper, lengths, Pose(p + [5.0, -5.0, 0.0], R))
+    assert sol.fell_back and sol.method == "exact" and not sol.jumped
+    assert sol.reason.startswith("newton did not converge")
+    assert_allclose(sol.pose.position_mm, p, atol=1e-9)    # the branch it was tracking
 
 
 def test_exact_solver_picks_the_mode_closest_to_previous(paper, exact_cases):

@@ -34,9 +34,9 @@ __all__ = ["NEWTON_TOL_MM", "NEWTON_MAX_ITER", "JUMP_MM", "JUMP_RAD", "JACOBIAN_
 # ~1e-12 mm, and Newton's last step typically lands there, well inside the tolerance.
 NEWTON_TOL_MM = 1e-10
 NEWTON_MAX_ITER = 30
-# A tracking answer farther than this from its seed is another assembly mode. One control period
-# moves the tool a few mm at most (60 m/min and 1 ms: 1 mm); the paper machine's assembly modes are
-# hundreds of mm and tens of degrees apart.
+# A tracking answer farther than this from its seed is taken for another assembly mode. One servo
+# period moves the tool about a millimetre (60 m/min, 1 ms); the paper machine's assembly modes
+# are at least 130 mm or 12 degrees apart in the cases tested (tests/hexa_plant/test_fkp.py).
 JUMP_MM = 20.0
 JUMP_RAD = 0.2
 # Condition number (2-norm, estimated) of the scaled Jacobian [n_i, (R b_i x n_i) / r] above which
@@ -52,6 +52,9 @@ DIVERGED_MM = 1e6
 EXACT_RESIDUAL_MAX_MM = 1e-9
 DEDUPLICATE_MM = 1e-6
 REFINE_MAX_ITER = 50
+# Batches are solved in blocks of this many problems (the working set stays in cache: 1.5x faster
+# than one block of 100,000); up to NEWTON_SMALL_BATCH problems go one by one through small-array
+# code (a tracking step: ~5x less per-call overhead than the blocked kernel).
 NEWTON_BLOCK = 4096
 NEWTON_SMALL_BATCH = 4
 

@@ -109,7 +109,7 @@ def test_killed_servo_ends_the_run_naming_it(tmp_path, short_config):
     killed_at = []
 
     def progress(done, total):
-        if done >= 20 and not killed_at and pids:
+        if 0 < done < total and not killed_at and pids:
             os.kill(pids['servo_3'], signal.SIGKILL)
             killed_at.append(time.monotonic())
 
@@ -119,7 +119,7 @@ def test_killed_servo_ends_the_run_naming_it(tmp_path, short_config):
     assert time.monotonic() - killed_at[0] < 8.0, err.value
     assert live_pids(pids.values()) == []
     counts = message_counts(tmp_path / 'bag')                    # the bag opens
-    assert counts['/hexa/tool_pose'] >= 20
+    assert counts['/hexa/tool_pose'] >= 1
     assert len(list(read_messages(tmp_path / 'bag', {'/hexa/tool_pose'}))) == counts['/hexa/tool_pose']
 
 

@@ -444,3 +444,14 @@ def test_orientation_follows_the_warp_with_the_chain_rule():
     Rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
     Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
     assert_allclose(R, Rx @ Ry, atol=1e-12)
+
+
+def test_every_complete_example_in_the_format_documentation_loads():
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / 'docs' / 'task-format.md').read_text(encoding='utf-8')
+    examples = [b for b in re.findall(r'```yaml\n(.*?)```', text, re.S) if 'start:' in b and 'segments:' in b]
+    assert len(examples) >= 3
+    for k, block in enumerate(examples):
+        task = task_from_yaml(block, f'task-format.md example {k}')
+        assert task.duration_s > 0

@@ -374,6 +374,8 @@ def test_plugin_solver_by_module_path(tmp_path, monkeypatch, paper):
     assert_allclose(sol.pose.position_mm, p, atol=1e-9)
     with pytest.raises(FkpError, match="no solve"):
         get_solver("my_fkp_plugin:NOT_A_SOLVER")
+    with pytest.raises(FkpError, match="takes no options"):
+        get_solver("my_fkp_plugin:NOT_A_SOLVER", max_iter=3)
     with pytest.raises(FkpError, match="has no 'Missing'"):
         get_solver("my_fkp_plugin:Missing")
     with pytest.raises(FkpError, match="cannot import 'no_such_module_xyz'"):

@@ -140,7 +140,9 @@ def test_parse_msolve_output_real_format_and_special_answers():
 
 @pytest.mark.parametrize("text", ["", "garbage", "[0, [1, [[[1, 2]]]]]", "[0, [1, [[[1, 2]]]]]:",
                                   "[0, [2, []]]:", "[0, [1, [[[2, 1], [1, 2], [1, 2]]]]]:",
-                                  "[0, [1, [[[1 / 0, 2], [1, 2], [1, 2]]]]]:", "[[0]]:", "[0, [1, [[[1, 2]]]]]]]:"])
+                                  "[0, [1, [[[1 / 0, 2], [1, 2], [1, 2]]]]]:", "[[0]]:", "[0, [1, [[[1, 2]]]]]]]:",
+                                  "[" * 5000 + "]" * 5000 + ":",
+                                  "[0, [1, [[[1 / 2^99999999999, 2], [1, 2], [1, 2]]]]]:"])
 def test_parse_msolve_output_rejects_malformed(text):
     with pytest.raises(ValueError):
         fe.parse_msolve_output(text, n_vars=3)

@@ -504,6 +504,8 @@ def get_solver(name: str, **options) -> FkpSolver:
         factory = getattr(module, attr)
     except AttributeError:
         raise FkpError(f"fkp: solver: module {module_name!r} has no {attr!r}") from None
+    if not callable(factory) and options:
+        raise FkpError(f"fkp: solver: {name!r} is an object, not a class or factory: it takes no options")
     solver = factory(**options) if callable(factory) else factory
     if not callable(getattr(solver, "solve", None)):
         raise FkpError(f"fkp: solver: {name!r} has no solve(machine, lengths_mm, previous) method")

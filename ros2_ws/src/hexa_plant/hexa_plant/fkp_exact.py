@@ -196,6 +196,8 @@ def format_msolve_input(polys) -> str:
     return ",".join(VARIABLES) + "\n0\n" + ",\n".join(lines) + "\n"
 
 
+_MAX_NESTING = 16           # msolve's real-root output nests 5 deep
+_MAX_EXPONENT = 1 << 16     # interval ends are n / 2^k with k ~ precision + root size
 _TOKEN = re.compile(r"\s*(?:(\[)|(\])|(,)|(-?\d+)|(/)|(\^))")
 
 
@@ -229,15 +231,17 @@ class _Parser:
         self.i += 1
         return tok
 
-    def value(self):
+    def value(self, depth=0):
         if self.peek() == 1:
+            if depth >= _MAX_NESTING:
+                raise ValueError("lists nested too deeply")
             self.take(1)
             items = []
             if self.peek() != 2:
-                items.append(self.value())
+                items.append(self.value(depth + 1))
                 while self.peek() == 3:
                     self.take(3)
-                    items.append(self.value())
+                    items.append(self.value(depth + 1))
             self.take(2)
             return items
         num = Fraction(int(self.take(4)))
@@ -246,7 +250,10 @@ class _Parser:
             den = int(self.take(4))
             if self.peek() == 6:
                 self.take(6)
-                den = den ** int(self.take(4))
+                exponent = int(self.take(4))
+                if not 0 <= exponent <= _MAX_EXPONENT:
+                    raise ValueError(f"exponent {exponent} out of range")
+                den = den ** exponent
             if den == 0:
                 raise ValueError("zero denominator")
             num /= den

@@ -26,7 +26,7 @@ setup: $(VENV)/.stamp
 
 # colcon layout (lib/<pkg>/<exe>, ament index) exactly as a ROS 2 user builds it.
 $(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES)
-	cd $(WS) && ../$(VENV)/bin/colcon --log-base log build --symlink-install --event-handlers console_cohesion- > /dev/null
+	cd $(WS) && ../$(VENV)/bin/colcon --log-base log build --symlink-install > /dev/null
 	touch $@
 
 build: $(WS)/install/.stamp

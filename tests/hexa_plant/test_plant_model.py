@@ -55,7 +55,7 @@ def test_stack_equals_tick_by_tick_bit_for_bit(machine, errors):
     located = stacked.locate(motion.sampled_mm, pos, R)
     ticked = make(machine, errors)
     for j in range(len(lengths)):
-        m, loc = ticked.step(lengths[j], np.zeros(6))
+        m, loc = ticked.step(lengths[j], np.zeros(6), pos[j], R[j])
         assert_array_equal(m.sampled_mm[0], motion.sampled_mm[j])
         assert_array_equal(m.measured_mm[0], motion.measured_mm[j])
         assert_array_equal(loc.position_mm[0], located.position_mm[j])
@@ -66,12 +66,15 @@ def test_each_source_changes_sampled_or_pose_and_seed_reproduces(machine):
     pos, R = trajectory(40)
     lengths = ikp(machine, pos, R)
 
+    seeds = pos + 0.5  # the CAM's pose is off the true one by what the CNC gets wrong
+
     def run(errors, seed=3):
         plant = make(machine, errors, seed)
         motion = plant.move(lengths, np.zeros_like(lengths))
-        return motion, plant.locate(motion.sampled_mm, pos, R), plant
+        return motion, plant.locate(motion.sampled_mm, seeds, R), plant
 
     base_m, base_l, _ = run(ErrorModel.off())
+    assert_allclose(base_l.position_mm, pos, atol=1e-9)  # four steps from 0.5 mm off: converged
     for source in SOURCES:
         if source == 'cad':
             continue  # the CAM's error: it never reaches the plant (see hexa_cam.setpoints)

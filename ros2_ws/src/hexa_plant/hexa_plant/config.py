@@ -8,6 +8,7 @@ machines ship in ``hexa_plant/machines``; any other path is read as a file.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -84,12 +85,18 @@ def builtin_machines() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith('.yaml'))
 
 
+@functools.lru_cache(maxsize=None)
+def _builtin(name: str) -> Machine:
+    # Machines are immutable (frozen, read-only arrays): one parse per process serves every run.
+    ref = resources.files('hexa_plant') / 'machines' / f'{name}.yaml'
+    return machine_from_source(parse_yaml(ref.read_text(encoding='utf-8'), f'{name}.yaml', MachineError))
+
+
 def load_machine(name_or_path: str | Path) -> Machine:
     """A built-in machine by name (``paper``, ``compact``) or a machine YAML file."""
     text = str(name_or_path)
     if text in builtin_machines():
-        ref = resources.files('hexa_plant') / 'machines' / f'{text}.yaml'
-        return machine_from_source(parse_yaml(ref.read_text(encoding='utf-8'), f'{text}.yaml', MachineError))
+        return _builtin(text)
     path = Path(text)
     if not path.exists():
         raise MachineError(f'{text}: no such machine file (built-in machines: {", ".join(builtin_machines())})')

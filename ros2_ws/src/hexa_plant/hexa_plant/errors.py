@@ -36,8 +36,8 @@ class ErrorModel:
     #: Configuration: each base / platform joint coordinate off by uniform(±max), drawn once.
     oa_max_mm: float = 0.01
     cb_max_mm: float = 0.01
-    #: FKP precision: Newton steps per tick from the previous pose (0 = iterate to convergence).
-    #: A real-time controller budgets a fixed number of steps; one step leaves a residual.
+    #: FKP precision: Newton steps per tick from the CAM's pose of the tick (0 = enough for
+    #: double precision). One step leaves the quadratic remainder of the seed's error.
     fkp_iterations: int = 1
     #: Time digitization: each servo instant is off by uniform(±jitter), then read on a clock
     #: of this resolution.

@@ -12,8 +12,8 @@ plus configuration errors drawn once). Each servo tick it
    this tick's and the previous tick's lengths.
 2. finds the tool pose (``locate``) by FKP with the true machine: the exact solver at
    the first tick (the real solution closest to the start pose, the paper's
-   PlusPres), Newton tracking from the previous pose after, and the exact solver
-   again when tracking fails or jumps to another assembly mode.
+   PlusPres), Newton after, and the exact solver again when Newton fails or its
+   answer jumps away from the previous tick's pose (another assembly mode).
 
 ``move``/``locate`` take stacks of ticks and process them in order; ``step`` is one
 tick. Stack and tick give bit-identical numbers (same elementwise operations, same
@@ -21,6 +21,7 @@ random streams), which is what lets the node graph and the in-process runner agr
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,18 +29,20 @@ import numpy as np
 from hexa_plant.actuator import AxisLimits, AxisModel
 from hexa_plant.config import Machine
 from hexa_plant.errors import ErrorDraws, ErrorModel, quantize
-from hexa_plant.fkp import NEWTON_TOL_MM, exact_fkp, newton_fkp
+from hexa_plant.fkp import (JACOBIAN_COND_MAX, NEWTON_SMALL_BATCH, NEWTON_TOL_MM, FkpResult, exact_fkp,
+                            newton_fkp)
 
-#: Newton iteration cap when the FKP is iterated to convergence (error source off).
-TRACK_MAX_ITER = 30
-#: With a fixed iteration budget, a tick whose leg residual exceeds this (mm) counts as
-#: a tracking failure and is solved exactly instead.
-BUDGET_ACCEPT_MM = 1e-2
+#: Newton steps per tick when the FKP error source is off. Seeds are the CAM's pose of the
+#: same tick, within the errors' reach (< 1 mm) of the answer: three steps reach double
+#: precision from there, the fourth is margin; rows failing NEWTON_TOL_MM go to the exact solver.
+TRACK_ITERATIONS = 4
+#: Tolerance that no residual meets: every row takes exactly its budget of steps.
+NEVER_STOP = -1.0
+#: Smallest stack handed to newton_fkp (see Plant._newton).
+MIN_STACK = NEWTON_SMALL_BATCH + 1
 #: A tracked pose farther than this from the previous one is a jump to another branch.
 JUMP_MM = 5.0
 JUMP_RAD = 0.05
-#: Bit-for-bit fixed-point passes of the stacked tracking before falling back to ticks.
-MAX_PASSES = 12
 
 #: Exact solves are ~1 s; studies start many runs from the same lengths (same start pose,
 #: same true machine per seed), so first-tick solutions are kept, keyed by the exact bytes.
@@ -124,36 +127,70 @@ class Plant:
         return quantize(nominal + jitter, e.time_resolution_s) - nominal
 
     # -- 2. tool pose --------------------------------------------------------------------------
-    def locate(self, lengths_mm, hint_position_mm=None, hint_R=None) -> Located:
-        """Tool poses for ticks in order. ``hint_*`` (m, 3)/(m, 3, 3) only speeds up stacks: the
-        result is the tick-by-tick tracking result whatever the hint."""
+    def locate(self, lengths_mm, seed_position_mm, seed_R) -> Located:
+        """Tool poses for ticks in order, by Newton from each tick's seed (the CAM's theoretical
+        pose of the same instant), checked for continuity against the previous tick's pose.
+
+        Seeding from the theoretical pose rather than the previous solution makes every tick
+        independent, so a stack of ticks is solved in one vectorized call and gives, row for row,
+        the same bits as one tick at a time. Continuity — the tracking — is enforced by the jump
+        check: a solution that is not converged or that moved more than JUMP_MM / JUMP_RAD from
+        the previous tick's pose is replaced by the exact solver's real solution closest to it.
+        """
         lengths = np.asarray(lengths_mm, dtype=float).reshape(-1, 6)
+        seeds_p = np.asarray(seed_position_mm, dtype=float).reshape(-1, 3)
+        seeds_R = np.asarray(seed_R, dtype=float).reshape(-1, 3, 3)
         m = lengths.shape[0]
-        out = Located(np.empty((m, 3)), np.empty((m, 3, 3)), np.empty(m, dtype=np.int8), np.empty(m))
-        start = 0
-        if self._pose is None:
+        res, ok = self._newton(lengths, seeds_p, seeds_R)
+        out = Located(res.position_mm.copy(), res.R.copy(), np.full(m, METHOD_TRACK, dtype=np.int8),
+                      res.residual_mm.copy())
+        j = 0
+        if self._pose is None:  # first tick: the exact solution closest to the start (PlusPres)
             self._exact(lengths[0], self._start, out, 0)
-            start = 1
-        if m - start > 1 and hint_position_mm is not None:
-            start = self._track_stack(lengths, start, np.asarray(hint_position_mm).reshape(-1, 3),
-                                      np.asarray(hint_R).reshape(-1, 3, 3), out)
-        for j in range(start, m):
-            self._track_one(lengths[j], out, j)
+            j = 1
+        while j < m:
+            # Ticks whose Newton answer is fine and continuous with its predecessor pass as a block.
+            prev_p = np.vstack([self._pose[0][None], out.position_mm[j:m - 1]])
+            prev_R = np.concatenate([self._pose[1][None], out.R[j:m - 1]])
+            good = ok[j:] & ~self._far(out.position_mm[j:], out.R[j:], prev_p, prev_R)
+            bad = np.flatnonzero(~good)
+            stop = j + (bad[0] if bad.size else m - j)
+            if stop > j:
+                self._pose = (out.position_mm[stop - 1].copy(), out.R[stop - 1].copy())
+            if stop < m:
+                self.fallbacks += 1
+                self._exact(lengths[stop], self._pose, out, stop, METHOD_RECOVERED)
+            j = stop + 1
         return out
 
-    def step(self, command_position_mm, command_velocity_mm_s):
+    def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):
         """One tick: (Motion, Located) for a single row."""
         motion = self.move(command_position_mm, command_velocity_mm_s)
-        return motion, self.locate(motion.sampled_mm)
+        return motion, self.locate(motion.sampled_mm, seed_position_mm, seed_R)
+
+    @staticmethod
+    def _far(p, R, prev_p, prev_R) -> np.ndarray:
+        moved = np.linalg.norm(p - prev_p, axis=1)
+        cos = (np.einsum('nij,nij->n', R, prev_R) - 1.0) / 2.0
+        return (moved > JUMP_MM) | (np.arccos(np.clip(cos, -1.0, 1.0)) > JUMP_RAD)
 
     def _newton(self, lengths, seed_p, seed_R):
-        budget = self.errors.fkp_iterations
-        res = newton_fkp(self.true_machine, lengths, seed_p, seed_R,
-                         tol_mm=NEWTON_TOL_MM if not budget else 0.0,
-                         max_iter=budget or TRACK_MAX_ITER, jump_mm=JUMP_MM, jump_rad=JUMP_RAD)
-        ok = ~res.jumped & (res.residual_mm <= (BUDGET_ACCEPT_MM if budget else NEWTON_TOL_MM))
-        if not budget:
-            ok &= res.converged
+        """A fixed number of Newton steps for every row, so no row leaves the batch early, and
+        always through newton_fkp's stacked kernel: its single-problem path (and numpy for a
+        stack of one) rounds differently. Short stacks are padded with copies of their last row."""
+        m = lengths.shape[0]
+        if m < MIN_STACK:
+            pad = MIN_STACK - m
+            lengths, seed_p, seed_R = (np.concatenate([a, np.repeat(a[-1:], pad, axis=0)])
+                                       for a in (lengths, seed_p, seed_R))
+        res = newton_fkp(self.true_machine, lengths, seed_p, seed_R, tol_mm=NEVER_STOP,
+                         max_iter=self.errors.fkp_iterations or TRACK_ITERATIONS, jump_mm=np.inf, jump_rad=np.inf)
+        ok = np.isfinite(res.residual_mm) & (res.condition <= JACOBIAN_COND_MAX)
+        if not self.errors.fkp_iterations:
+            ok &= res.residual_mm <= NEWTON_TOL_MM
+        if lengths.shape[0] != m:
+            res = FkpResult(*(getattr(res, f.name)[:m] for f in dataclasses.fields(res)))
+            ok = ok[:m]
         return res, ok
 
     def _exact(self, lengths, reference, out, j, method=METHOD_EXACT):
@@ -170,42 +207,3 @@ class Plant:
     def _store(self, out, j, p, R, method, residual):
         out.position_mm[j], out.R[j], out.method[j], out.residual_mm[j] = p, R, method, residual
         self._pose = (out.position_mm[j].copy(), out.R[j].copy())
-
-    def _track_one(self, lengths, out, j):
-        p, R = self._pose
-        res, ok = self._newton(lengths[None], p[None], R[None])
-        if ok[0]:
-            self._store(out, j, res.position_mm[0], res.R[0], METHOD_TRACK, res.residual_mm[0])
-        else:
-            self.fallbacks += 1
-            self._exact(lengths, self._pose, out, j, METHOD_RECOVERED)
-
-    def _track_stack(self, lengths, start, hint_p, hint_R, out) -> int:
-        """Stacked tracking: iterate 'seed tick j with the solution of tick j-1' over the whole
-        stack until no bit changes; that fixed point IS the tick-by-tick result. Returns the
-        first tick that still needs tick-by-tick treatment."""
-        seeds_p = np.vstack([self._pose[0][None], hint_p[start:-1]])
-        seeds_R = np.concatenate([self._pose[1][None], hint_R[start:-1]])
-        prev = None
-        for _ in range(MAX_PASSES):
-            res, ok = self._newton(lengths[start:], seeds_p, seeds_R)
-            if prev is not None and np.array_equal(res.position_mm, prev.position_mm) \
-                    and np.array_equal(res.R, prev.R):
-                break
-            prev = res
-            seeds_p = np.vstack([self._pose[0][None], res.position_mm[:-1]])
-            seeds_R = np.concatenate([self._pose[1][None], res.R[:-1]])
-        else:
-            res = None
-        if res is None:
-            return start
-        bad = np.flatnonzero(~ok)
-        good_until = start + (bad[0] if bad.size else len(ok))
-        sl = slice(start, good_until)
-        out.position_mm[sl] = res.position_mm[:good_until - start]
-        out.R[sl] = res.R[:good_until - start]
-        out.method[sl] = METHOD_TRACK
-        out.residual_mm[sl] = res.residual_mm[:good_until - start]
-        if good_until > start:
-            self._pose = (out.position_mm[good_until - 1].copy(), out.R[good_until - 1].copy())
-        return good_until

@@ -1,0 +1,257 @@
+"""The ``hexa`` command: kinematics at the prompt, simulations, the node graph, studies.
+
+Bad input (a machine or task file, a G-code program, an option) prints one line,
+``file:line:col: what and why`` where there is a file, and exits with code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+EXIT_USAGE = 2
+
+ORIENTATION_HELP = ('orientation as a rotation vector rx ry rz in radians (axis times angle, base frame; '
+                    'the platform rotation R = exp([r]x); 0 0 0 is the tool axis along +z)')
+
+
+class UsageError(Exception):
+    """A user mistake on the command line (exit 2, one line)."""
+
+
+def _user_errors():
+    """Exception types that mean 'bad input', each printing as one line."""
+    from hexa_plant.yaml_source import SourceError
+    from hexa_plant.fkp import FkpError
+    types = [SourceError, UsageError, FkpError]
+    for module, name in (('hexa_cam.task', 'TaskError'), ('hexa_cnc.follower', 'FollowerError'),
+                         ('hexa_cnc.interpolation', 'InterpolationError'), ('hexa_cnc.servo', 'ServoError'),
+                         ('hexa_eval.metrics', 'MetricsError')):
+        try:
+            types.append(getattr(__import__(module, fromlist=[name]), name))
+        except (ImportError, AttributeError):
+            pass
+    return tuple(types)
+
+
+# -- kinematics ------------------------------------------------------------------------------
+def cmd_ikp(args) -> int:
+    from hexa_plant.config import load_machine
+    from hexa_plant.kinematics import ikp, joint_angles
+    machine = load_machine(args.machine)
+    pose = np.array(args.pose, dtype=float)
+    lengths = ikp(machine, pose[:3], pose[3:])[0]
+    base, plat = joint_angles(machine, pose[:3], pose[3:])
+    if args.json:
+        print(json.dumps({'machine': machine.name, 'pose': pose.tolist(), 'lengths_mm': lengths.tolist(),
+                          'base_joint_deg': np.degrees(base[0]).tolist(),
+                          'platform_joint_deg': np.degrees(plat[0]).tolist()}))
+    else:
+        print(f'machine {machine.name}; pose x y z = {pose[0]:.6f} {pose[1]:.6f} {pose[2]:.6f} mm, '
+              f'rotation vector = {pose[3]:.6g} {pose[4]:.6g} {pose[5]:.6g} rad')
+        for i, l in enumerate(lengths):
+            print(f'  leg {i + 1}: {l:14.6f} mm   joint angles base {math.degrees(base[0, i]):6.2f} deg, '
+                  f'platform {math.degrees(plat[0, i]):6.2f} deg')
+    return 0
+
+
+def cmd_fkp(args) -> int:
+    from scipy.spatial.transform import Rotation
+    from hexa_plant.config import load_machine
+    from hexa_plant.fkp import exact_fkp
+    machine = load_machine(args.machine)
+    lengths = np.array(args.lengths, dtype=float)
+    if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+        raise UsageError('--lengths: six positive leg lengths in mm expected')
+    poses = exact_fkp(machine, lengths, machine.home_mm, np.eye(3))
+    rows = [{'position_mm': p.position_mm.tolist(), 'rotvec_rad': Rotation.from_matrix(p.R).as_rotvec().tolist(),
+             'residual_mm': float(p.residual_mm)} for p in poses]
+    if args.json:
+        print(json.dumps({'machine': machine.name, 'lengths_mm': lengths.tolist(), 'solutions': rows}))
+    else:
+        print(f'machine {machine.name}: {len(rows)} real assembly modes (closest to home first)')
+        for i, r in enumerate(rows):
+            x, y, z = r['position_mm']
+            a, b, c = r['rotvec_rad']
+            print(f'  {i + 1:2d}: x y z = {x:12.6f} {y:12.6f} {z:12.6f} mm  rotvec = {a:9.6f} {b:9.6f} {c:9.6f} rad'
+                  f'  residual {r["residual_mm"]:.1e} mm')
+    return 0
+
+
+# -- simulations -----------------------------------------------------------------------------
+def _parse_set(items) -> dict:
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise UsageError(f'--set {item}: expected key=value')
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def sim_config(args):
+    from hexa_eval.runner import SimConfig
+    from hexa_plant.errors import ErrorModel
+    errors = ErrorModel.off() if args.errors == 'off' else ErrorModel()
+    try:
+        config = SimConfig(task=args.task, machine=args.machine, order=args.order, T_p_s=args.tp / 1e3,
+                           T_s_s=args.ts / 1e3, feed_m_min=args.feed, errors=errors, seed=args.seed,
+                           servo=args.servo).replace(**_parse_set(args.set))
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f'--set: {exc}') from None
+    if not config.T_s_s <= config.T_p_s:
+        raise UsageError(f'--ts {args.ts} ms must not exceed --tp {args.tp} ms')
+    return config
+
+
+def add_sim_options(p: argparse.ArgumentParser):
+    p.add_argument('task', help="built-in task (paper-line, paper-arc, ...), a task YAML or a G-code file")
+    p.add_argument('--machine', default='paper', help='built-in machine (paper, compact) or a machine YAML')
+    p.add_argument('--order', type=int, default=3, choices=(1, 2, 21, 3, 5),
+                   help='set-point interpolation order (21 = second-and-first order); default 3')
+    p.add_argument('--tp', type=float, default=10.0, metavar='MS', help='path-following cycle T_p in ms (10)')
+    p.add_argument('--ts', type=float, default=1.0, metavar='MS', help='servo cycle T_s in ms (1)')
+    p.add_argument('--feed', type=float, default=None, metavar='M_PER_MIN', help="feedrate F_r in m/min "
+                   "(default: the task's)")
+    p.add_argument('--errors', choices=('on', 'off'), default='on',
+                   help='every error source of paper §4.9 at its default magnitude, or none (on)')
+    p.add_argument('--seed', type=int, default=0, help='seed of every random error draw (0)')
+    p.add_argument('--servo', choices=('ideal', 'pid'), default='ideal', help='servo model (ideal)')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='any SimConfig or error field, e.g. --set sensor_max_mm=0.002 --set chord_mm=0.001')
+    p.add_argument('--json', action='store_true', help='print one JSON object instead of the table')
+
+
+def print_result(result, args, title=None):
+    from hexa_eval.report import table_rows
+    params = {'order': result.config.order, 'T_p_s': result.config.T_p_s, 'feed_m_min': result.feed_m_min}
+    if args.json:
+        print(json.dumps(result.to_dict()))
+        return
+    print(table_rows([(params, result.summary)], title=title or f'{result.config.task} on {result.config.machine}'))
+    s = result.summary
+    verdict = 'within' if s.within_tolerance else 'OUTSIDE'
+    print(f'surface finish (max - min of ε_z): {s.finish_um:.3f} µm; deviation {verdict} the '
+          f'{s.tolerance_um:g} µm tolerance tube; errors: {", ".join(result.config.errors.enabled()) or "off"}; '
+          f'{result.simulated_s:.3f} s simulated in {result.wall_s:.2f} s')
+
+
+def _progress():
+    """A rich progress bar on a terminal, nothing otherwise."""
+    if not sys.stderr.isatty():
+        return None, None
+    from rich.progress import Progress
+    bar = Progress(transient=True)
+    task = bar.add_task('simulating', total=None)
+    bar.start()
+    return bar, (lambda done, total: bar.update(task, completed=done, total=total))
+
+
+def cmd_sim(args) -> int:
+    from hexa_eval.runner import simulate
+    config = sim_config(args)
+    bar, progress = _progress()
+    try:
+        result = simulate(config, progress=progress)
+    finally:
+        if bar:
+            bar.stop()
+    print_result(result, args)
+    if args.plot:
+        written = write_plots(result, Path(args.plot))
+        if not args.json:
+            print('plots: ' + ', '.join(str(p) for p in written))
+    return 0
+
+
+def write_plots(result, folder: Path) -> list:
+    from hexa_eval.plots import plot_errors_vs_time, plot_path_exaggerated
+    from hexa_cam.task import load_task
+    folder.mkdir(parents=True, exist_ok=True)
+    c = result.config
+    stem = f'{Path(c.task).stem}-o{c.order}-tp{c.T_p_s * 1e3:g}-f{result.feed_m_min:g}'
+    e = result.errors
+    label = f'order {c.order}, T_p {c.T_p_s * 1e3:g} ms, F_r {result.feed_m_min:g} m/min'
+    first = plot_errors_vs_time(e.t_s, {label: (e.dev_um, e.ez_um)}, folder / f'{stem}-errors.png')
+    task = load_task(c.task, feed_m_min=c.feed_m_min)
+    nominal = task.evaluate(np.linspace(0.0, task.duration_s, 2000)).position_mm
+    second = plot_path_exaggerated(nominal, result.ticks.position_mm, e.eps_vec_um, folder / f'{stem}-path.png')
+    return [first, second]
+
+
+def cmd_demo(args) -> int:
+    """The paper's line and arc at 30 m/min, T_p 10 ms, order 1 and 3, errors off and on."""
+    from hexa_eval.report import table_rows
+    from hexa_eval.runner import SimConfig, simulate
+    from hexa_plant.errors import ErrorModel
+    for task in ('paper-line', 'paper-arc'):
+        rows = []
+        for errors_name, errors in (('off', ErrorModel.off()), ('on', ErrorModel())):
+            for order in (1, 3, 5):
+                r = simulate(SimConfig(task=task, order=order, errors=errors))
+                rows.append(({'order': order, 'T_p_s': r.config.T_p_s, 'feed_m_min': r.feed_m_min,
+                              'errors': errors_name}, r.summary))
+        print(table_rows(rows, title=f'{task}: paper machine, T_s 1 ms (errors off, then on)'))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='hexa', description='Can this task be milled on this hexapod, with this '
+                                     'CNC, at this feedrate, within this tolerance?')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('ikp', help='leg lengths of a pose', description='Inverse kinematics. ' + ORIENTATION_HELP)
+    p.add_argument('--machine', default='paper')
+    p.add_argument('--pose', type=float, nargs=6, required=True, metavar=('X', 'Y', 'Z', 'RX', 'RY', 'RZ'),
+                   help='tool point in mm and ' + ORIENTATION_HELP)
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_ikp)
+
+    p = sub.add_parser('fkp', help='every real pose of six leg lengths (exact, msolve)',
+                       description='Forward kinematics by the exact three-point model (msolve): every real '
+                       'assembly mode, closest to the machine home first; orientations as rotation vectors (rad).')
+    p.add_argument('--machine', default='paper')
+    p.add_argument('--lengths', type=float, nargs=6, required=True, metavar='L')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_fkp)
+
+    p = sub.add_parser('sim', help='simulate a task in process (offline mode)')
+    add_sim_options(p)
+    p.add_argument('--plot', metavar='DIR', help='write deviation / vertical error plots and the exaggerated path')
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser('demo', help="the paper's line and arc, errors off and on")
+    p.set_defaults(func=cmd_demo)
+
+    for extra in ('hexa_eval.graph_cli', 'hexa_eval.study_cli'):
+        try:
+            __import__(extra, fromlist=['register']).register(sub)
+        except ImportError:
+            pass
+    return parser
+
+
+def main(argv=None) -> int:
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except _user_errors() as exc:
+        print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print('hexa: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""The in-process simulator (timing mode ``offline``): the whole CNC chain in one process.
+
+It chains the same core objects the nodes wrap, in the order the graph runs them:
+
+  CAM      task -> set-point table L_i(k T_p) (nominal machine) and theoretical path
+  follower block k: the N = floor(T_p/T_s) interpolated set-points of interval k
+  servo    per tick: command from set-point (ideal) or PID on the measured length
+  plant    per tick: axes, sensors, timing errors; FKP with the true machine
+  eval     per tick errors against the theoretical pose at the same time; summary
+
+Where nothing feeds back (ideal servo) the ticks are processed as stacks; the plant
+guarantees stack and tick-by-tick results are bit-identical. Poses leave the plant as
+quaternions, as they do in geometry_msgs/Pose, so the graph and this runner evaluate
+the very same numbers.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexa_cam.setpoints import SetpointTable, TheoreticalPath, check_task, setpoint_table, theoretical_path
+from hexa_cam.task import Task, load_task
+from hexa_cnc.follower import PathFollower
+from hexa_cnc.servo import IdealServo, PidServo
+from hexa_eval.metrics import Summary, TickErrors, summarize, tick_errors
+from hexa_plant.actuator import AxisLimits
+from hexa_plant.config import Machine, load_machine
+from hexa_plant.errors import ErrorModel
+from hexa_plant.kinematics import ikp, matrices_from_quaternions, quaternions_from_matrices
+from hexa_plant.plant_model import Plant
+
+SERVO_MODES = ('ideal', 'pid')
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Position loop with velocity feed-forward; the defaults suit the default AxisLimits."""
+
+    kp_1_s: float = 300.0
+    ki_1_s2: float = 0.0
+    kd: float = 0.0
+    kff: float = 1.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that defines one run. Times in seconds, feed in m/min, lengths in mm."""
+
+    task: str = 'paper-line'
+    machine: str = 'paper'
+    order: int = 3
+    T_p_s: float = 0.010
+    T_s_s: float = 0.001
+    feed_m_min: float | None = None        # None: the task's own feedrate
+    errors: ErrorModel = field(default_factory=ErrorModel)
+    seed: int = 0
+    servo: str = 'ideal'
+    gains: PidGains = field(default_factory=PidGains)
+    axis: AxisLimits = field(default_factory=AxisLimits)
+    T_c_s: float | None = None             # None: the task's (or T_p)
+    chord_mm: float | None = None          # None: the task's
+    derivatives: str = 'analytic'          # or 'finite': what a CNC given positions only would do
+    accel_max_mm_s2: float | None = None   # order 21 with a set acceleration
+    tolerance_um: float = 10.0
+
+    def replace(self, **changes) -> 'SimConfig':
+        """Change fields; error magnitudes may be given by their ErrorModel names too."""
+        errors = {k: changes.pop(k) for k in list(changes) if k in ErrorModel.__dataclass_fields__}
+        gains = {k: changes.pop(k) for k in list(changes) if k in PidGains.__dataclass_fields__}
+        axis = {k: changes.pop(k) for k in list(changes) if k in AxisLimits.__dataclass_fields__}
+        unknown = set(changes) - set(self.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f'unknown setting(s) {", ".join(sorted(unknown))}')
+        out = dataclasses.replace(self, **changes)
+        if errors:
+            out = dataclasses.replace(out, errors=out.errors.replace(**errors))
+        if gains:
+            out = dataclasses.replace(out, gains=dataclasses.replace(out.gains, **gains))
+        if axis:
+            out = dataclasses.replace(out, axis=dataclasses.replace(out.axis, **axis))
+        return out
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, doc: dict) -> 'SimConfig':
+        doc = dict(doc)
+        doc['errors'] = ErrorModel(**doc.get('errors', {}))
+        doc['gains'] = PidGains(**doc.get('gains', {}))
+        doc['axis'] = AxisLimits(**doc.get('axis', {}))
+        return cls(**doc)
+
+
+@dataclass
+class Prepared:
+    """The CAM's and the CNC's view of a run, shared by the runner and the nodes."""
+
+    config: SimConfig
+    task: Task
+    machine: Machine
+    table: SetpointTable
+    theoretical: TheoreticalPath
+    follower: PathFollower
+
+    @property
+    def n_ticks(self) -> int:
+        return self.follower.n_blocks * self.follower.n_per_block
+
+
+def prepare(config: SimConfig) -> Prepared:
+    if config.servo not in SERVO_MODES:
+        raise ValueError(f"servo must be one of {SERVO_MODES}, got {config.servo!r}")
+    task = load_task(config.task, feed_m_min=config.feed_m_min)
+    machine = load_machine(config.machine)
+    check_task(task, machine)
+    table = setpoint_table(task, machine, config.T_p_s, derivatives=config.derivatives,
+                           cad_resolution_mm=config.errors.cad_resolution_mm)
+    T_c = config.T_c_s or task.T_c_s or config.T_p_s
+    chord = config.chord_mm if config.chord_mm is not None else task.chord_mm
+    theoretical = theoretical_path(task, T_c, chord)
+    follower = PathFollower(table.t_s, table.length_mm, table.velocity_mm_s, table.accel_mm_s2, config.order,
+                            config.T_p_s, config.T_s_s, accel_max_mm_s2=config.accel_max_mm_s2,
+                            resolution_mm=config.errors.setpoint_resolution_mm or None)
+    return Prepared(config, task, machine, table, theoretical, follower)
+
+
+def make_servo(config: SimConfig, n_axes: int):
+    if config.servo == 'ideal':
+        return IdealServo(n_axes)
+    g = config.gains
+    return PidServo(n_axes, config.T_s_s, g.kp_1_s, g.ki_1_s2, g.kd, g.kff)
+
+
+def make_plant(prep: Prepared) -> Plant:
+    c = prep.config
+    start = prep.task.evaluate(np.array([0.0]))
+    return Plant(prep.machine, c.errors, c.seed, c.T_s_s, start_position_mm=start.position_mm[0],
+                 start_R=start.R[0], initial_lengths_mm=prep.table.length_mm[0], servo_mode=c.servo, axis=c.axis)
+
+
+@dataclass
+class Ticks:
+    """What the graph's topics carry, per servo tick (n ticks)."""
+
+    t_s: np.ndarray               # (n,) tick times k T_p + u T_s
+    setpoint_mm: np.ndarray       # (n, 6) follower output
+    command_mm: np.ndarray        # (n, 6) servo output (position, ideal) ...
+    command_mm_s: np.ndarray      # (n, 6) ... or velocity (pid)
+    measured_mm: np.ndarray       # (n, 6) encoder readings (/hexa/joint_states)
+    sampled_mm: np.ndarray        # (n, 6) true lengths at the sampling instant
+    position_mm: np.ndarray       # (n, 3) true tool point (/hexa/tool_pose)
+    quaternion: np.ndarray        # (n, 4) true tool orientation, x y z w
+
+
+@dataclass
+class SimResult:
+    config: SimConfig
+    ticks: Ticks
+    errors: TickErrors
+    summary: Summary
+    fkp_fallbacks: int = 0
+    wall_s: float = 0.0
+    feed_m_min: float = 0.0
+
+    @property
+    def simulated_s(self) -> float:
+        return float(self.ticks.t_s[-1] + self.config.T_s_s) if len(self.ticks.t_s) else 0.0
+
+    def to_dict(self) -> dict:
+        out = self.summary.to_dict()
+        out.update(order=self.config.order, T_p_ms=self.config.T_p_s * 1e3, T_s_ms=self.config.T_s_s * 1e3,
+                   feed_m_min=self.feed_m_min, task=self.config.task, machine=self.config.machine,
+                   seed=self.config.seed, servo=self.config.servo, errors=self.config.errors.enabled(),
+                   fkp_fallbacks=self.fkp_fallbacks, simulated_s=self.simulated_s, wall_s=self.wall_s)
+        return out
+
+
+def evaluate(prep: Prepared, ticks: Ticks) -> tuple[TickErrors, Summary]:
+    """Errors of recorded ticks against the nominal task: used by the runner, the evaluator
+    node and ``hexa analyze`` alike, so all three give the same numbers."""
+    th = prep.task.evaluate(ticks.t_s)
+    R_sim = matrices_from_quaternions(ticks.quaternion)
+    th_lengths = ikp(prep.machine, th.position_mm, th.R)
+    errors = tick_errors(ticks.t_s, ticks.position_mm, R_sim[:, :, 2], th.position_mm, th.velocity_mm_s,
+                         th.R[:, :, 2], ticks.sampled_mm, th_lengths,
+                         deviation_mm=prep.task.deviation(ticks.position_mm, ticks.t_s),
+                         polyline=prep.theoretical)
+    return errors, summarize(errors, prep.config.tolerance_um)
+
+
+def tracking_seeds(task: Task, t_s):
+    """The plant's Newton seeds: the CAM's pose at each tick time. Task.evaluate is elementwise,
+    so evaluating any subset of ticks (a node's one tick) gives the same bits per tick."""
+    sample = task.evaluate(np.asarray(t_s, dtype=float))
+    return sample.position_mm, sample.R
+
+
+def simulate(config: SimConfig, progress=None) -> SimResult:
+    """Run ``config`` in process. ``progress(done, total)`` is called per T_p block if given."""
+    wall0 = time.perf_counter()
+    prep = prepare(config)
+    f = prep.follower
+    # Every block of the follower, concatenated (bit-identical to block(k) for each k), end point excluded.
+    t_s, setpoint, setpoint_v = (a[:f.n_blocks * f.n_per_block] for a in f.trajectory())
+    plant = make_plant(prep)
+    n = t_s.shape[0]
+    if config.servo == 'ideal':
+        # IdealServo passes the set-point through unchanged: the whole stack at once.
+        command_mm, command_mm_s = setpoint, setpoint_v
+        motion = plant.move(command_mm, command_mm_s)
+        measured, sampled = motion.measured_mm, motion.sampled_mm
+    else:
+        servo = make_servo(config, 6)
+        command_mm, command_mm_s = np.empty((n, 6)), np.empty((n, 6))
+        measured, sampled = np.empty((n, 6)), np.empty((n, 6))
+        last = prep.table.length_mm[0].copy()  # the axes start at rest where the table starts
+        for j in range(n):
+            cmd = servo.step(setpoint[j], setpoint_v[j], last)
+            command_mm[j], command_mm_s[j] = cmd.position_mm, cmd.velocity_mm_s
+            motion = plant.move(cmd.position_mm, cmd.velocity_mm_s)
+            measured[j], sampled[j] = motion.measured_mm[0], motion.sampled_mm[0]
+            last = measured[j]
+            if progress and (j + 1) % f.n_per_block == 0:
+                progress((j + 1) // f.n_per_block, f.n_blocks)
+    seed_p, seed_R = tracking_seeds(prep.task, t_s)
+    located = plant.locate(sampled, seed_p, seed_R)
+    quaternion = quaternions_from_matrices(located.R)
+    ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, sampled, located.position_mm, quaternion)
+    errors, summary = evaluate(prep, ticks)
+    if progress:
+        progress(f.n_blocks, f.n_blocks)
+    return SimResult(config, ticks, errors, summary, plant.fallbacks, time.perf_counter() - wall0,
+                     feed_m_min=prep.task.feed_mm_s * 60.0 / 1000.0)

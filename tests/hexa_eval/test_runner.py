@@ -1,0 +1,120 @@
+"""The in-process simulator: paper §4-5 properties on the paper's tasks, and tick-by-tick
+equivalence with what the nodes do (one axis per servo, one tick per plant step)."""
+import dataclasses
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from hexa_cnc.servo import IdealServo, PidServo
+from hexa_eval.runner import (PidGains, SimConfig, Ticks, evaluate, make_plant, prepare, simulate,
+                              tracking_seeds)
+from hexa_plant.errors import SOURCES, ErrorModel
+from hexa_plant.kinematics import quaternions_from_matrices
+
+OFF = ErrorModel.off()
+
+
+def run(**kw):
+    return simulate(SimConfig(**kw))
+
+
+@pytest.mark.parametrize('order', [1, 3, 5])
+def test_without_errors_and_nothing_to_interpolate_the_tool_is_on_the_nominal_pose(order):
+    # T_s = T_p: every servo tick is a set-point; the plant must land on the nominal pose.
+    r = run(task='paper-arc', order=order, T_p_s=0.002, T_s_s=0.002, errors=OFF)
+    nominal = prepare(r.config).task.evaluate(r.ticks.t_s)
+    assert_allclose(r.ticks.position_mm, nominal.position_mm, rtol=0, atol=1e-9)
+    assert r.summary.eps_max_um < 1e-6
+
+
+def test_seed_reproduces_bit_for_bit_and_seeds_differ():
+    a, b = run(order=3, seed=11), run(order=3, seed=11)
+    assert a.summary.to_dict() == b.summary.to_dict()
+    assert_array_equal(a.ticks.position_mm, b.ticks.position_mm)
+    c = run(order=3, seed=12)
+    assert c.summary.dev_max_um != a.summary.dev_max_um
+
+
+def test_each_error_source_alone_changes_the_result_and_off_is_bit_identical():
+    base = run(order=1, errors=OFF)
+    again = run(order=1, errors=dataclasses.replace(OFF))
+    assert_array_equal(base.ticks.position_mm, again.ticks.position_mm)
+    for source in SOURCES:
+        alone = run(order=1, errors=ErrorModel.only(source))
+        moved = np.abs(alone.ticks.position_mm - base.ticks.position_mm).max()
+        assert moved > 1e-9, source
+    # a source set to zero magnitude is the same as off
+    zeroed = run(order=1, errors=ErrorModel.only('sensor').replace(sensor_max_mm=0.0))
+    assert_array_equal(zeroed.ticks.position_mm, base.ticks.position_mm)
+
+
+def test_first_order_deviation_scales_with_feed_and_cycle_squared():
+    # Linear interpolation of smooth leg functions: error ~ (F_r T_p)^2 / 8 * curvature.
+    dev = {}
+    for feed, tp in ((30, 0.005), (60, 0.005), (30, 0.010)):
+        dev[feed, tp] = run(task='paper-arc', order=1, feed_m_min=feed, T_p_s=tp, errors=OFF).summary.dev_max_um
+    assert dev[60, 0.005] / dev[30, 0.005] == pytest.approx(4.0, rel=0.10)
+    assert dev[30, 0.010] / dev[30, 0.005] == pytest.approx(4.0, rel=0.10)
+
+
+def test_deviation_from_nominal_and_from_theoretical_polyline_agree_within_chord_error():
+    r = run(task='paper-arc', order=3, errors=ErrorModel.only('sensor'), chord_mm=0.001)
+    gap = np.abs(r.errors.dev_um - r.errors.dev_poly_um)
+    assert gap.max() <= 1.0 + 1e-6  # E_c = 1 um
+    assert gap.max() > 0.05          # the polyline really is a chord approximation
+
+
+def nodes_style(config):
+    """What the node graph computes: follower block by block, one servo per axis, one plant
+    tick at a time seeded from the task at that tick, then the evaluator's evaluate()."""
+    prep = prepare(config)
+    f = prep.follower
+    plant = make_plant(prep)
+    if config.servo == 'ideal':
+        servos = [IdealServo(1) for _ in range(6)]
+    else:
+        g = config.gains
+        servos = [PidServo(1, config.T_s_s, g.kp_1_s, g.ki_1_s2, g.kd, g.kff) for _ in range(6)]
+    rows = {k: [] for k in ('t', 'sp', 'c', 'cv', 'meas', 'samp', 'pos', 'q')}
+    measured = prep.table.length_mm[0].copy()
+    for k in range(f.n_blocks):
+        t_blk, sp_blk, spv_blk = f.block(k)
+        for u in range(f.n_per_block):
+            cmds = [servos[i].step(sp_blk[u, i:i + 1], spv_blk[u, i:i + 1], measured[i:i + 1]) for i in range(6)]
+            c = np.array([x.position_mm[0] for x in cmds])
+            cv = np.array([x.velocity_mm_s[0] for x in cmds])
+            seed_p, seed_R = tracking_seeds(prep.task, t_blk[u:u + 1])
+            motion, located = plant.step(c, cv, seed_p, seed_R)
+            measured = motion.measured_mm[0]
+            for key, val in (('t', t_blk[u]), ('sp', sp_blk[u]), ('c', c), ('cv', cv), ('meas', measured),
+                             ('samp', motion.sampled_mm[0]), ('pos', located.position_mm[0]),
+                             ('q', quaternions_from_matrices(located.R)[0])):
+                rows[key].append(val)
+    ticks = Ticks(*(np.array(rows[k]) for k in ('t', 'sp', 'c', 'cv', 'meas', 'samp', 'pos', 'q')))
+    return ticks, evaluate(prep, ticks)[1]
+
+
+@pytest.mark.parametrize('servo', ['ideal', 'pid'])
+def test_tick_by_tick_node_style_equals_the_stacked_runner_bit_for_bit(servo):
+    config = SimConfig(task='paper-arc', order=3, T_p_s=0.010, servo=servo, seed=5)
+    stacked = simulate(config)
+    ticks, summary = nodes_style(config)
+    assert_array_equal(ticks.t_s, stacked.ticks.t_s)
+    assert_array_equal(ticks.measured_mm, stacked.ticks.measured_mm)
+    assert_array_equal(ticks.position_mm, stacked.ticks.position_mm)
+    assert_array_equal(ticks.quaternion, stacked.ticks.quaternion)
+    assert summary.to_dict() == stacked.summary.to_dict()
+
+
+def test_pid_servo_follows_with_a_small_following_error():
+    ideal = run(task='paper-arc', order=3, errors=OFF)
+    pid = run(task='paper-arc', order=3, errors=OFF, servo='pid')
+    # The drive lags: the pid run deviates more than the ideal one. With feed-forward the lag is
+    # that of the 2 ms velocity loop (leg speeds up to ~300 mm/s here: tenths of a millimetre);
+    # without it a P loop lags by v / kp, tens of millimetres at kp = 30 1/s.
+    assert pid.summary.dev_max_um > ideal.summary.dev_max_um
+    following = np.abs(pid.ticks.sampled_mm - pid.ticks.setpoint_mm).max()
+    assert 0.01 < following < 0.3
+    slow = run(task='paper-arc', order=3, errors=OFF, servo='pid', gains=PidGains(kp_1_s=30.0, kff=0.0))
+    assert np.abs(slow.ticks.sampled_mm - slow.ticks.setpoint_mm).max() > 10 * following

@@ -53,7 +53,10 @@ def test_arc_point_count_follows_the_chord_formula():
     # ceil(theta / theta_max) equal pieces, and one fewer would break E_c
     ramp = 500.0 * 1.875 / 10_000.0
     grid = np.arange(math.floor(task.duration_s / T_c) + 1) * T_c
-    cruise = [(a, b) for a, b in zip(grid[:-1], grid[1:]) if a > ramp and b < task.duration_s - ramp]
+    # segment junctions (the lead-in / lead-out ends) are path points of their own: leave those intervals out
+    junctions = task.start_times_s[1:]
+    cruise = [(a, b) for a, b in zip(grid[:-1], grid[1:]) if a > ramp and b < task.duration_s - ramp
+              and not np.any((junctions > a) & (junctions < b))]
     assert len(cruise) > 100
     for a, b in cruise:
         inside = path.t_s[(path.t_s > a) & (path.t_s < b)]
@@ -145,7 +148,11 @@ def test_analytic_rates_are_the_derivatives_of_the_lengths():
     l0 = leg_lengths_oracle(PAPER, s.position_mm, s.R)
     assert_allclose(v, (lp - lm) / (2 * h), rtol=0, atol=1e-6 * np.abs(v).max())
     assert np.abs(a).max() > 100.0
-    assert_allclose(a, (lp - 2 * l0 + lm) / h ** 2, rtol=0, atol=2e-4 * np.abs(a).max())
+    # second differences need a wider step: rounding of 1.4 m lengths is ~4 eps l / h^2
+    h2 = 1e-5
+    sp, sm = task.evaluate(t + h2), task.evaluate(t - h2)
+    lp, lm = leg_lengths_oracle(PAPER, sp.position_mm, sp.R), leg_lengths_oracle(PAPER, sm.position_mm, sm.R)
+    assert_allclose(a, (lp - 2 * l0 + lm) / h2 ** 2, rtol=0, atol=2e-4 * np.abs(a).max())
 
 
 def test_finite_differences_agree_with_analytic_rates_on_paper_arc():
@@ -211,10 +218,11 @@ def test_check_task_names_segment_time_and_leg():
     t, leg = first_violation(task, tight, 1e-3,
                              lambda s: leg_lengths_oracle(tight, s.position_mm, s.R) > 1400.0)
     message = str(info.value)
-    assert message.startswith(f'paper-arc.yaml: segment 0 (arc) at t={t:.3f} s: leg {leg} length ')
+    # the first violation is on the lead-in, which the machine must reach too
+    assert message.startswith(f'paper-arc.yaml: segment 0 (lead, lead-in) at t={t:.3f} s: leg {leg} length ')
     assert 'exceeds max 1400 mm' in message and '\n' not in message
     short = dataclasses.replace(PAPER, leg_min_mm=1200.0, leg_max_mm=2000.0)
-    with pytest.raises(TaskError, match=r'segment 0 \(arc\) at t=0.000 s: leg \d length 11\d\d.\d mm is below '
+    with pytest.raises(TaskError, match=r'segment 0 \(lead, lead-in\) at t=0.000 s: leg \d length 11\d\d.\d mm is below '
                                         r'min 1200 mm'):
         check_task(task, short)
     check_task(task, dataclasses.replace(PAPER, leg_min_mm=1100.0, leg_max_mm=1500.0))

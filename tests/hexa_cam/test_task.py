@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hexa_cam.task import (SMOOTHSTEP_PEAK, Task, TaskError, builtin_task_text, builtin_tasks, load_task,
-                           task_from_document, task_from_yaml)
+from hexa_cam.task import (LEAD_CRUISE_S, SMOOTHSTEP_PEAK, Task, TaskError, builtin_task_text, builtin_tasks,
+                           lead_length_mm, load_task, task_from_document, task_from_yaml)
 
 F30 = 500.0          # 30 m/min in mm/s
 A10 = 10_000.0       # 10 m/s^2 in mm/s^2
@@ -47,36 +47,58 @@ def test_builtins_are_listed_and_load():
 
 def test_paper_line_is_the_papers_line():
     task = load_task('paper-line')
-    assert task.kinds == ('line',)
-    assert task.length_mm == 1000.0
-    s = task.evaluate([0.0, task.duration_s])
-    assert_allclose(s.position_mm, [[500, 20, 1200], [1500, 20, 1200]], atol=1e-12)
-    assert_allclose(task.feeds_mm_s, [F30], rtol=1e-15)
-    # two full ramps of T_r = F 1.875 / a each cost T_r / 2 over the 2 s at constant feed
+    assert task.kinds == ('lead', 'line', 'lead') and task.cutting == (False, True, False)
+    cut = task.segments[1]
+    assert cut.length_mm == 1000.0
+    assert_allclose([cut.start_mm, cut.end_mm], [[500, 20, 1200], [1500, 20, 1200]], atol=1e-12)
+    assert_allclose(task.feeds_mm_s, [F30] * 3, rtol=1e-15)
+    # the lead-in ramps up over T_r = F 1.875 / a, then cruises LEAD_CRUISE_S before the cut
     ramp = F30 * SMOOTHSTEP_PEAK / A10
     assert ramp == pytest.approx(0.09375, rel=1e-15)
-    assert task.duration_s == pytest.approx(1000.0 / F30 + ramp, rel=1e-14)
+    lead = lead_length_mm(F30, A10)
+    assert lead == pytest.approx(F30 * ramp / 2 + F30 * LEAD_CRUISE_S, rel=1e-15)
+    assert task.length_mm == pytest.approx(1000.0 + 2 * lead, rel=1e-14)
+    assert task.duration_s == pytest.approx(task.length_mm / F30 + ramp, rel=1e-14)
+    # the cut starts and ends at the feedrate: the ramps are on the leads
+    t_cut = task.start_times_s[1], task.start_times_s[2]
+    s = task.evaluate(np.array(t_cut))
+    assert_allclose(s.position_mm, [[500, 20, 1200], [1500, 20, 1200]], atol=1e-9)
+    assert_allclose(np.linalg.norm(s.velocity_mm_s, axis=1), F30, rtol=1e-12)
     assert_allclose(s.R, np.broadcast_to(np.eye(3), (2, 3, 3)), atol=1e-15)
+    rest = task.evaluate(np.array([0.0, task.duration_s]))
+    assert_allclose(rest.velocity_mm_s, 0.0, atol=1e-9)
 
 
 def test_paper_arc_is_the_papers_arc():
     task = load_task('paper-arc')
-    assert task.length_mm == pytest.approx(250.0 * math.pi, rel=1e-14)
+    cut = task.segments[1]
+    assert cut.length_mm == pytest.approx(250.0 * math.pi, rel=1e-14)
+    # the leads go on along the same circle: no curvature jump where the cut starts or ends
     s = task.evaluate(dense(task, 2001))
     radius = np.linalg.norm(s.position_mm - [100, 100, 700], axis=1)
     assert_allclose(radius, 500.0, rtol=1e-13)
     assert_allclose(s.position_mm[:, 2], 700.0, atol=1e-12)
-    assert_allclose(s.position_mm[0], [100, 600, 700], atol=1e-9)
-    assert_allclose(s.position_mm[-1], [-400, 100, 700], atol=1e-9)
-    # counter-clockwise: the middle of the run is at 135 deg
-    mid = task.evaluate([task.duration_s / 2]).position_mm[0]
+    t0, t1 = task.start_times_s[1], task.start_times_s[2]
+    ends = task.evaluate(np.array([t0, t1])).position_mm
+    assert_allclose(ends, [[100, 600, 700], [-400, 100, 700]], atol=1e-9)
+    # counter-clockwise: the middle of the cut is at 135 deg
+    mid = task.evaluate([(t0 + t1) / 2]).position_mm[0]
     assert_allclose(mid, [100 + 500 * math.cos(0.75 * math.pi), 100 + 500 * math.sin(0.75 * math.pi), 700],
                     atol=1e-9)
 
 
+def test_lead_none_keeps_the_ramps_on_the_path():
+    text = builtin_task_text('paper-line').replace('lead: tangent', 'lead: none')
+    task = task_from_yaml(text, 'paper-line.yaml')
+    assert task.kinds == ('line',) and task.cutting == (True,)
+    assert task.duration_s == pytest.approx(1000.0 / F30 + F30 * SMOOTHSTEP_PEAK / A10, rel=1e-14)
+    with pytest.raises(TaskError, match='lead_mm needs lead: tangent'):
+        task_from_yaml(text + 'lead_mm: 5\n', 'paper-line.yaml')
+
+
 def test_feed_override_changes_cutting_feeds_only():
     task = load_task('paper-arc', feed_m_min=45)
-    assert_allclose(task.feeds_mm_s, [750.0], rtol=1e-15)
+    assert_allclose(task.feeds_mm_s, [750.0] * 3, rtol=1e-15)
     speed = np.linalg.norm(task.evaluate([task.duration_s / 2]).velocity_mm_s, axis=1)
     assert_allclose(speed, 750.0, rtol=1e-12)
     pocket = load_task('pocket', feed_m_min=20)
@@ -236,7 +258,7 @@ def test_holds_start_and_end_pose_outside():
     assert_allclose(s.position_mm[:2], [start, start], atol=0)
     assert_allclose(s.position_mm[2:], [end, end], atol=0)
     assert np.all(s.velocity_mm_s == 0.0) and np.all(s.accel_mm_s2 == 0.0)
-    assert list(s.segment) == [0, 0, 0, 0]
+    assert list(s.segment) == [0, 0, 2, 2]  # held on the lead-in before, on the lead-out after
 
 
 def test_cruise_speed_is_the_feedrate():

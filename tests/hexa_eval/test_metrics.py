@@ -448,10 +448,11 @@ def test_hexa_cam_paper_line_ahead_and_aside():
     assert_allclose(e.eps_tang_um[moving], 4.0, atol=ATOL_UM)
     assert_allclose(e.eps_trans_um[moving], 3.0, atol=ATOL_UM)
     assert_allclose(e.eps_tang_um[~moving], 0.0, atol=0)       # at rest at both ends
-    # Within the line the deviation is the 3 µm aside; past its end (x > 1500) it is the
-    # distance to the end point.
-    past = p_sim[:, 0] > 1500.0
+    # Within the line (the cut and its lead moves, which continue it) the deviation is the 3 µm
+    # aside; past the lead-out's end it is the distance to that end point.
+    x_end = task.segments[-1].end_mm[0]
+    past = p_sim[:, 0] > x_end
     assert past[-1] and not past[0]
-    expect = np.where(past, np.hypot((p_sim[:, 0] - 1500.0) * 1000.0, 3.0), 3.0)
+    expect = np.where(past, np.hypot((p_sim[:, 0] - x_end) * 1000.0, 3.0), 3.0)
     assert_allclose(e.dev_um, expect, atol=1e-6)
     assert_allclose(e.dev_poly_um, expect, atol=1e-6)           # a line's polyline is exact

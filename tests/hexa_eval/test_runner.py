@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexa_cnc.servo import IdealServo, PidServo
-from hexa_eval.runner import (PidGains, SimConfig, Ticks, evaluate, make_plant, prepare, simulate,
+from hexa_eval.runner import (PidGains, SimConfig, Ticks, evaluate, make_plant, path_seeds, prepare, simulate,
                               tracking_seeds)
 from hexa_plant.errors import SOURCES, ErrorModel
 from hexa_plant.kinematics import quaternions_from_matrices
@@ -70,7 +70,8 @@ def nodes_style(config):
     tick at a time seeded from the task at that tick, then the evaluator's evaluate()."""
     prep = prepare(config)
     f = prep.follower
-    plant = make_plant(prep)
+    seeds = path_seeds(prep)
+    plant = make_plant(prep, seeds)
     if config.servo == 'ideal':
         servos = [IdealServo(1) for _ in range(6)]
     else:
@@ -84,7 +85,7 @@ def nodes_style(config):
             cmds = [servos[i].step(sp_blk[u, i:i + 1], spv_blk[u, i:i + 1], measured[i:i + 1]) for i in range(6)]
             c = np.array([x.position_mm[0] for x in cmds])
             cv = np.array([x.velocity_mm_s[0] for x in cmds])
-            seed_p, seed_R = tracking_seeds(prep.task, t_blk[u:u + 1])
+            seed_p, seed_R = tracking_seeds(seeds, t_blk[u:u + 1])
             motion, located = plant.step(c, cv, seed_p, seed_R)
             measured = motion.measured_mm[0]
             for key, val in (('t', t_blk[u]), ('sp', sp_blk[u]), ('c', c), ('cv', cv), ('meas', measured),
@@ -118,3 +119,12 @@ def test_pid_servo_follows_with_a_small_following_error():
     assert 0.01 < following < 0.3
     slow = run(task='paper-arc', order=3, errors=OFF, servo='pid', gains=PidGains(kp_1_s=30.0, kff=0.0))
     assert np.abs(slow.ticks.sampled_mm - slow.ticks.setpoint_mm).max() > 10 * following
+
+
+@pytest.mark.parametrize('task', ['paper-line', 'paper-arc'])
+def test_third_order_without_errors_deviates_less_than_005_um(task):
+    r = run(task=task, order=3, errors=OFF)
+    assert r.summary.dev_max_um < 0.05
+    assert r.summary.n_ticks > 1000           # the cut, not the lead moves
+    first = run(task=task, order=1, errors=OFF)
+    assert first.summary.dev_max_um > 100 * r.summary.dev_max_um

@@ -66,7 +66,9 @@ WARP_INVERSE_BISECTIONS = 60
 _GEOMETRY = ('line', 'arc', 'circle', 'helix', 'spiral', 'spline')
 _SEGMENT_EXTRAS = ('feed_m_min', 'rapid', 'orientation', 'source')
 _TOP_KEYS = ('name', 'units', 'feed_m_min', 'rapid_m_min', 'accel_m_s2', 'T_c_ms', 'chord_um',
-             'transition', 'corner_tol_deg', 'blend_radius', 'orientation', 'start', 'segments')
+             'transition', 'corner_tol_deg', 'blend_radius', 'lead', 'lead_mm', 'orientation', 'start',
+             'segments')
+_LEADS = ('none', 'tangent')
 _ORIENTATION_KEYS = {
     'constant': ('type', 'axis'),
     'rotary': ('type', 'a_deg', 'b_deg'),
@@ -245,6 +247,11 @@ def _normalize(r: _Reader, default_name: str) -> dict:
         out['blend_radius'] = r.length(doc['blend_radius'], ('blend_radius',), scale)
     elif out['transition'] == 'blend':
         r.fail(('transition',), 'transition: blend needs blend_radius (the fillet radius)')
+    out['lead'] = r.choice(doc.get('lead', 'none'), ('lead',), _LEADS)
+    if 'lead_mm' in doc:
+        if out['lead'] == 'none':
+            r.fail(('lead_mm',), 'lead_mm needs lead: tangent')
+        out['lead_mm'] = r.length(doc['lead_mm'], ('lead_mm',), scale)
     default_orientation = (_orientation_spec(r, doc['orientation'], ('orientation',))
                            if 'orientation' in doc else {'type': 'constant', 'axis': [0.0, 0.0, 1.0]})
     out['orientation'] = default_orientation
@@ -759,6 +766,8 @@ class Task:
         self.feeds_mm_s = np.array([p.feed_mm_s for p in pieces])
         self.rapid = tuple(p.rapid for p in pieces)
         self.kinds = tuple(p.kind for p in pieces)
+        #: Segments where the tool cuts: not rapids, not lead moves. Metrics are taken on these.
+        self.cutting = tuple(not p.rapid and p.kind != 'lead' for p in pieces)
         self.origins = tuple(p.origin for p in pieces)
         self.T_c_s = document['T_c_ms'] / 1000.0
         self.chord_mm = document['chord_um'] / 1000.0
@@ -921,10 +930,57 @@ def _build(r: _Reader, normal: dict, source: str) -> Task:
     corner_tol = math.radians(normal['corner_tol_deg'])
     if normal['transition'] == 'blend':
         pieces = _blend(r, pieces, normal['blend_radius'], corner_tol)
+    if normal.get('lead', 'none') == 'tangent':
+        pieces = _add_leads(r, pieces, normal)
     timing = _plan([p.segment for p in pieces], normal['accel_m_s2'] * 1000.0, corner_tol)
     if not math.isfinite(timing.duration_s):
         r.fail(('segments',), 'the task has no finite duration')
     return Task(normal, source, pieces, timing)
+
+
+#: Cruise kept on each lead between the end of the ramp and the cut, so that the ramp's last
+#: discontinuity (its snap) lies several path-following intervals before the cut (at 10 ms).
+LEAD_CRUISE_S = 0.05
+
+
+def lead_length_mm(feed_mm_s: float, accel_mm_s2: float) -> float:
+    """Lead length: the rest-to-feed quintic ramp (F T_r / 2, T_r = 1.875 F / a) plus LEAD_CRUISE_S."""
+    return SMOOTHSTEP_PEAK * feed_mm_s ** 2 / (2.0 * accel_mm_s2) + feed_mm_s * LEAD_CRUISE_S
+
+
+def _continuation(seg, d: float, before: bool):
+    """The curve of ``seg`` continued by length d before its start or after its end: a planar arc
+    goes on along its circle (no curvature jump where the cut starts), anything else along its
+    end tangent."""
+    if type(seg) in (paths.Arc, paths.Circle) and seg.rise_mm == 0.0:
+        step = math.copysign(d / seg.radius_mm, seg.sweep_rad)
+        start = seg.start_angle_rad - step if before else seg.end_angle_rad
+        return paths.Arc(seg.center_mm, seg.radius_mm, start, step, seg.feed_mm_s, plane=seg.plane)
+    if before:
+        return paths.Line(seg.start_mm - d * seg.tangent_start(), seg.start_mm, seg.feed_mm_s)
+    return paths.Line(seg.end_mm, seg.end_mm + d * seg.tangent_end(), seg.feed_mm_s)
+
+
+def _add_leads(r: _Reader, pieces: list, normal: dict) -> list:
+    """Lead-in and lead-out moves (paper §3.2: transitions are not the functional path).
+
+    The tool accelerates from rest on a continuation of the first segment before its start and
+    stops on one of the last segment after its end, so the cut itself runs at the feedrate from
+    its first point to its last. Lead moves are not cutting: the evaluation skips them.
+    """
+    first, last = pieces[0], pieces[-1]
+    for piece, where in ((first, 'first'), (last, 'last')):
+        if piece.orientation_spec['type'] != 'constant':
+            r.fail(('lead',), f'lead: tangent needs a constant tool orientation on the {where} segment')
+    accel = normal['accel_m_s2'] * 1000.0
+    d_in = normal.get('lead_mm') or lead_length_mm(first.feed_mm_s, accel)
+    d_out = normal.get('lead_mm') or lead_length_mm(last.feed_mm_s, accel)
+    lead_in = _continuation(first.segment, d_in, before=True)
+    lead_out = _continuation(last.segment, d_out, before=False)
+    return ([_Piece(lead_in, first.orientation, first.orientation_spec, first.feed_mm_s, False, 'lead',
+                    'lead-in', -1)] + pieces +
+            [_Piece(lead_out, last.orientation, last.orientation_spec, last.feed_mm_s, False, 'lead',
+                    'lead-out', -1)])
 
 
 def _apply_feed(normal: dict, feed_m_min) -> dict:

@@ -31,6 +31,7 @@ from hexa_plant.config import Machine, load_machine
 from hexa_plant.errors import ErrorModel
 from hexa_plant.kinematics import ikp, matrices_from_quaternions, quaternions_from_matrices
 from hexa_plant.plant_model import Plant
+from hexa_plant.seeds import PathSeeds, seconds_to_ns
 
 SERVO_MODES = ('ideal', 'pid')
 
@@ -135,11 +136,11 @@ def make_servo(config: SimConfig, n_axes: int):
     return PidServo(n_axes, config.T_s_s, g.kp_1_s, g.ki_1_s2, g.kd, g.kff)
 
 
-def make_plant(prep: Prepared) -> Plant:
+def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
     c = prep.config
-    start = prep.task.evaluate(np.array([0.0]))
-    return Plant(prep.machine, c.errors, c.seed, c.T_s_s, start_position_mm=start.position_mm[0],
-                 start_R=start.R[0], initial_lengths_mm=prep.table.length_mm[0], servo_mode=c.servo, axis=c.axis)
+    start_p, start_R = seeds.start()
+    return Plant(prep.machine, c.errors, c.seed, c.T_s_s, start_position_mm=start_p, start_R=start_R,
+                 initial_lengths_mm=prep.table.length_mm[0], servo_mode=c.servo, axis=c.axis)
 
 
 @dataclass
@@ -179,9 +180,18 @@ class SimResult:
         return out
 
 
+def cutting_rows(errors: TickErrors, mask) -> TickErrors:
+    """The ticks where the tool cuts (lead moves and rapids do not make the surface)."""
+    n = errors.n_ticks
+    return dataclasses.replace(errors, **{
+        f.name: getattr(errors, f.name)[mask] for f in dataclasses.fields(errors)
+        if isinstance(getattr(errors, f.name), np.ndarray) and getattr(errors, f.name).shape[:1] == (n,)})
+
+
 def evaluate(prep: Prepared, ticks: Ticks) -> tuple[TickErrors, Summary]:
     """Errors of recorded ticks against the nominal task: used by the runner, the evaluator
-    node and ``hexa analyze`` alike, so all three give the same numbers."""
+    node and ``hexa analyze`` alike, so all three give the same numbers. Errors are kept for
+    every tick; the summary is taken over the cutting ticks only."""
     th = prep.task.evaluate(ticks.t_s)
     R_sim = matrices_from_quaternions(ticks.quaternion)
     th_lengths = ikp(prep.machine, th.position_mm, th.R)
@@ -189,14 +199,19 @@ def evaluate(prep: Prepared, ticks: Ticks) -> tuple[TickErrors, Summary]:
                          th.R[:, :, 2], ticks.sampled_mm, th_lengths,
                          deviation_mm=prep.task.deviation(ticks.position_mm, ticks.t_s),
                          polyline=prep.theoretical)
-    return errors, summarize(errors, prep.config.tolerance_um)
+    cutting = np.asarray(prep.task.cutting)[th.segment]
+    return errors, summarize(cutting_rows(errors, cutting), prep.config.tolerance_um)
 
 
-def tracking_seeds(task: Task, t_s):
-    """The plant's Newton seeds: the CAM's pose at each tick time. Task.evaluate is elementwise,
-    so evaluating any subset of ticks (a node's one tick) gives the same bits per tick."""
-    sample = task.evaluate(np.asarray(t_s, dtype=float))
-    return sample.position_mm, sample.R
+def path_seeds(prep: Prepared) -> PathSeeds:
+    """The plant's Newton seeds: the theoretical path as the cam node publishes it."""
+    th = prep.theoretical
+    return PathSeeds.from_path(th.t_s, th.position_mm, th.R)
+
+
+def tracking_seeds(seeds: PathSeeds, t_s):
+    """Seeds at the follower's tick times (seconds, converted to stamps as the graph does)."""
+    return seeds.at(seconds_to_ns(t_s))
 
 
 def simulate(config: SimConfig, progress=None) -> SimResult:
@@ -206,7 +221,8 @@ def simulate(config: SimConfig, progress=None) -> SimResult:
     f = prep.follower
     # Every block of the follower, concatenated (bit-identical to block(k) for each k), end point excluded.
     t_s, setpoint, setpoint_v = (a[:f.n_blocks * f.n_per_block] for a in f.trajectory())
-    plant = make_plant(prep)
+    seeds = path_seeds(prep)
+    plant = make_plant(prep, seeds)
     n = t_s.shape[0]
     if config.servo == 'ideal':
         # IdealServo passes the set-point through unchanged: the whole stack at once.
@@ -226,7 +242,7 @@ def simulate(config: SimConfig, progress=None) -> SimResult:
             last = measured[j]
             if progress and (j + 1) % f.n_per_block == 0:
                 progress((j + 1) // f.n_per_block, f.n_blocks)
-    seed_p, seed_R = tracking_seeds(prep.task, t_s)
+    seed_p, seed_R = tracking_seeds(seeds, t_s)
     located = plant.locate(sampled, seed_p, seed_R)
     quaternion = quaternions_from_matrices(located.R)
     ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, sampled, located.position_mm, quaternion)

@@ -5,6 +5,9 @@ name: paper-arc
 units: mm
 feed_m_min: 30
 accel_m_s2: 10
+# The tool runs up to speed on a tangent lead-in and stops on a lead-out, as a CAM program
+# would approach the cut: the path itself is cut at the feedrate from end to end (paper §3.2).
+lead: tangent
 orientation: {type: constant, axis: [0, 0, 1]}
 start: [100, 600, 700]
 segments:

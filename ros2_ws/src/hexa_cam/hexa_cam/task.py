@@ -16,6 +16,7 @@ orientation.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import numbers
 import re
@@ -60,8 +61,10 @@ BLEND_MAX_TURN_DEG = 179.0
 # Ramp speed profile v0 + (v1 - v0) s(x), s(x) = 10x^3 - 15x^4 + 6x^5: s' = 30x^2(1-x)^2 peaks at
 # x = 1/2 with 30/16; s' and s'' vanish at both ends (acceleration and jerk start and end at 0).
 SMOOTHSTEP_PEAK = 1.875
-# Inverting the warp u(t) inside a ramp (closest_time): bisection steps on x in [0, 1].
+# Inverting the warp u(t) inside a ramp (closest_time): at most this many safeguarded Newton /
+# bisection steps, stopping once the bracket is narrower than WARP_INVERSE_TOL_S.
 WARP_INVERSE_BISECTIONS = 60
+WARP_INVERSE_TOL_S = 1e-15
 
 _GEOMETRY = ('line', 'arc', 'circle', 'helix', 'spiral', 'spline')
 _SEGMENT_EXTRAS = ('feed_m_min', 'rapid', 'orientation', 'source')
@@ -697,18 +700,39 @@ def _unwarp(tm: _Timing, i: np.ndarray, u: np.ndarray) -> np.ndarray:
     t_c = Ta + (u - tm.u_in[i]) / rp
     lo = np.where(in_ramp, 0.0, Ta + Tc)
     hi = np.where(in_ramp, Ta, Ta + Tc + Td)
-    todo = in_ramp | out_ramp
-    if np.any(todo):
-        lo_t, hi_t = lo[todo], hi[todo]
-        target = u[todo]
-        it = i[todo]
-        for _ in range(WARP_INVERSE_BISECTIONS):      # u(t) is non-decreasing: bisection is safe
-            mid = 0.5 * (lo_t + hi_t)
-            below = _warp(tm, it, mid)[0] < target
-            lo_t = np.where(below, mid, lo_t)
-            hi_t = np.where(below, hi_t, mid)
-        t_c = t_c.copy()
-        t_c[todo] = 0.5 * (lo_t + hi_t)
+    todo = np.flatnonzero(in_ramp | out_ramp)
+    t_c = t_c.copy()
+    if todo.size:
+        lo_t, hi_t, target, it = lo[todo], hi[todo], u[todo], i[todo]
+        # At a bracket end already (e.g. u = 0 at rest, where u ~ t^4 makes Newton crawl): done.
+        at_lo, at_hi = target <= _warp(tm, it, lo_t)[0], target >= _warp(tm, it, hi_t)[0]
+        t_c[todo[at_lo]] = lo_t[at_lo]
+        t_c[todo[at_hi & ~at_lo]] = hi_t[at_hi & ~at_lo]
+        keep = ~(at_lo | at_hi)
+        todo, lo_t, hi_t, target, it = todo[keep], lo_t[keep], hi_t[keep], target[keep], it[keep]
+        t = 0.5 * (lo_t + hi_t)
+        # Safeguarded Newton: u(t) is non-decreasing, so the bracket [lo, hi] always holds the
+        # answer; a Newton step that leaves it (or a zero slope at rest) is replaced by bisection.
+        # Converged rows leave the loop; at most WARP_INVERSE_BISECTIONS steps, as plain bisection.
+        for _ in range(WARP_INVERSE_BISECTIONS if todo.size else 0):
+            val, slope, _ = _warp(tm, it, t)
+            below = val < target
+            lo_t = np.where(below, t, lo_t)
+            hi_t = np.where(below, hi_t, t)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                newton = t - (val - target) / slope
+            inside = (newton > lo_t) & (newton < hi_t)
+            nxt = np.where(inside, newton, 0.5 * (lo_t + hi_t))
+            done = (val == target) | (np.abs(nxt - t) <= WARP_INVERSE_TOL_S) | (hi_t - lo_t <= WARP_INVERSE_TOL_S)
+            nxt = np.where(val == target, t, nxt)
+            t = nxt
+            if np.any(done):
+                t_c[todo[done]] = t[done]
+                keep = ~done
+                todo, lo_t, hi_t, target, it, t = todo[keep], lo_t[keep], hi_t[keep], target[keep], it[keep], t[keep]
+                if not todo.size:
+                    break
+        t_c[todo] = t
     return np.clip(t_c, 0.0, Ta + Tc + Td)
 
 
@@ -1047,6 +1071,13 @@ def builtin_task_text(name: str) -> str:
     return (resources.files('hexa_cam') / 'tasks' / f'{name}.yaml').read_text(encoding='utf-8')
 
 
+@functools.lru_cache(maxsize=64)
+def _builtin_task(name: str, feed_m_min) -> Task:
+    # Studies load the same built-in task hundreds of times; a Task is never modified after it
+    # is built, so one per (name, feed) and process serves them all.
+    return task_from_yaml(builtin_task_text(name), f'{name}.yaml', feed_m_min=feed_m_min)
+
+
 def load_task(name_or_path, *, feed_m_min=None) -> Task:
     """A built-in task by name, a YAML task file, or a G-code file (.nc .ngc .gcode .tap).
 
@@ -1054,7 +1085,7 @@ def load_task(name_or_path, *, feed_m_min=None) -> Task:
     """
     text = str(name_or_path)
     if not isinstance(name_or_path, Path) and text in builtin_tasks():
-        return task_from_yaml(builtin_task_text(text), f'{text}.yaml', feed_m_min=feed_m_min)
+        return _builtin_task(text, feed_m_min)
     path = Path(text)
     suffix = path.suffix.lower()
     if suffix in _GCODE_SUFFIXES:

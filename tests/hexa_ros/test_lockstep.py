@@ -65,3 +65,13 @@ def test_block_ticks_matches_the_follower_rule():
         for T_s in (0.001, 0.0005, 0.0001, 0.0007, 0.003):
             if T_s <= T_p:
                 assert block_ticks(T_p, T_s) == samples_per_interval(T_p, T_s), (T_p, T_s)
+
+
+def test_tick_time_is_the_followers_formula_bit_for_bit():
+    import numpy as np
+    from hexa_cnc.follower import tick_time_s as follower_tick_time
+    from hexa_ros.lockstep import tick_time_s
+    k, u = np.divmod(np.arange(50_000), 10)
+    for T_p, T_s in ((0.010, 0.001), (0.005, 0.0005), (0.0025, 0.001)):
+        np.testing.assert_array_equal(tick_time_s(k, u, T_p, T_s), follower_tick_time(k, u, T_p, T_s))
+        assert tick_time_s(1234, 7, T_p, T_s) == follower_tick_time(1234, 7, T_p, T_s)

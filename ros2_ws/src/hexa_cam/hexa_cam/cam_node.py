@@ -13,6 +13,7 @@ from hexa_cam.setpoints import check_task, setpoint_table, theoretical_path
 from hexa_cam.task import load_task
 from hexa_plant.config import load_machine
 from hexa_plant.kinematics import quaternions_from_matrices
+from hexa_plant.seeds import seconds_to_ns as path_stamps_ns
 from hexa_ros import conversions, qos, topics
 from hexa_ros.lockstep import seconds_to_ns
 from hexa_ros.params import ParamSpec, declare_all
@@ -38,7 +39,9 @@ class Cam(Node):
         task = load_task(p['task'], feed_m_min=p['feed_m_min'] or None)
         machine = load_machine(p['machine'])
         check_task(task, machine)
-        table = _setpoint_table(task, machine, p)
+        # The same calls as hexa_eval.runner.prepare (the CAD precision is an error source).
+        table = setpoint_table(task, machine, p['T_p_s'], derivatives=p['derivatives'],
+                               cad_resolution_mm=p['cad_resolution_mm'])
         T_c = p['T_c_s'] or task.T_c_s or p['T_p_s']
         chord = p['chord_mm'] if p['chord_mm'] >= 0 else task.chord_mm
         path = theoretical_path(task, T_c, chord)
@@ -51,15 +54,6 @@ class Cam(Node):
         self.get_logger().info(f'{task.name}: {table.t_s.shape[0]} set-points, {path.n_points} path points')
 
 
-def _setpoint_table(task, machine, p):
-    # Same call as hexa_eval.runner.prepare (the CAD precision is an error source).
-    try:
-        return setpoint_table(task, machine, p['T_p_s'], derivatives=p['derivatives'],
-                              cad_resolution_mm=p['cad_resolution_mm'])
-    except TypeError:
-        return setpoint_table(task, machine, p['T_p_s'], derivatives=p['derivatives'])
-
-
 def _table_msg(table):
     times_ns = [seconds_to_ns(t) for t in table.t_s]
     return conversions.trajectory(0, conversions.LEG_NAMES, times_ns, table.length_mm,
@@ -67,11 +61,14 @@ def _table_msg(table):
 
 
 def _path_msg(path) -> Path:
+    """The theoretical path as hexa_plant.seeds.PathSeeds.from_path reads it: integer-ns stamps
+    from 0, float64 positions, quaternions_from_matrices(R); the plant seeds Newton from it."""
     msg = Path()
     msg.header.frame_id = conversions.BASE_FRAME
+    stamps = path_stamps_ns(path.t_s)
     q = quaternions_from_matrices(path.R)
-    msg.poses = [conversions.pose_stamped(seconds_to_ns(t), path.position_mm[j], q[j])
-                 for j, t in enumerate(path.t_s)]
+    msg.poses = [conversions.pose_stamped(int(stamps[j]), path.position_mm[j], q[j])
+                 for j in range(stamps.shape[0])]
     return msg
 
 

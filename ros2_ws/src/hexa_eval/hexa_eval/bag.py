@@ -77,9 +77,8 @@ def message_counts(path: str | Path) -> dict[str, int]:
 
 
 def task_feed_m_min(task) -> float:
-    """The task's feedrate in m/min (SimResult.feed_m_min), whichever attribute the Task offers."""
-    feed = getattr(task, 'feed_m_min', None)
-    return float(feed) if feed is not None else float(task.feed_mm_s) * 0.06
+    """The task's feedrate in m/min (SimResult.feed_m_min), computed as hexa_eval.runner.simulate does."""
+    return task.feed_mm_s * 60.0 / 1000.0
 
 
 def _stamp_ns(stamp) -> int:

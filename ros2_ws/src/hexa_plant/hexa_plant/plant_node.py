@@ -27,8 +27,10 @@ from hexa_plant.config import load_machine
 from hexa_plant.errors import ErrorModel
 from hexa_plant.kinematics import quaternions_from_matrices
 from hexa_plant.plant_model import Plant
+from hexa_plant.seeds import PathSeeds, seconds_to_ns
 from hexa_ros import conversions, qos, topics
-from hexa_ros.lockstep import WATCHDOG_S, ClockOwner, block_ticks, Inbox, Stopwatch, TickGrid, TickLoop
+from hexa_ros.lockstep import (WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop, block_ticks,
+                               tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -70,7 +72,6 @@ class PlantNode(Node):
         self.axis_limits = AxisLimits(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('axis.')})
         self.core = None
         self._initial_lengths = None
-        self._start_pose = None
         self.started = False
         self.done = False
         self.inbox = Inbox(list(topics.AXES))
@@ -83,10 +84,9 @@ class PlantNode(Node):
                                                    qos.CONTROL) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
-        self.create_subscription(String, topics.TASK, self._on_task, qos.TABLE)
-        self.task = None
         self.N = block_ticks(p['T_p_s'], p['T_s_s'])
-        self._seeds = {}        # block -> (positions (N,3), R (N,3,3)): the CAM pose at each tick
+        self.path_seeds = None  # hexa_plant.seeds.PathSeeds from /hexa/nominal_path
+        self._seeds = {}        # block -> (positions (N,3), R (N,3,3)): the path's pose at each tick
         self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
         self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -101,35 +101,27 @@ class PlantNode(Node):
             self._build()
 
     def _on_path(self, msg: Path) -> None:
-        if self._start_pose is None and msg.poses:
-            _, position, q = conversions.pose_arrays(msg.poses[0])
-            self._start_pose = (position, conversions.quaternion_to_matrix(q)[0])
-            self._build()
-
-    def _on_task(self, msg: String) -> None:
-        if self.task is None:
-            # Newton seeds are the CAM's pose at each tick (hexa_eval.runner.block_seeds).
-            from hexa_cam.task import Task
-            self.task = Task.from_document(json.loads(msg.data))
+        if self.path_seeds is None and msg.poses:
+            # Newton seeds: the theoretical path exactly as published (hexa_eval.runner.path_seeds).
+            stamps, positions, quaternions = zip(*(conversions.pose_arrays(p) for p in msg.poses))
+            self.path_seeds = PathSeeds(np.array(stamps, dtype=np.int64), np.array(positions), np.array(quaternions))
             self._build()
 
     def _seed(self, k: int):
         j, u = divmod(k, self.N)
         if j not in self._seeds:
-            self._seeds = {}
-            t = np.asarray(j) * self.p['T_p_s'] + np.asarray(np.arange(self.N)) * self.p['T_s_s']
-            sample = self.task.evaluate(t)
-            self._seeds[j] = (sample.position_mm, sample.R)
+            t_s = tick_time_s(j, np.arange(self.N), self.p['T_p_s'], self.p['T_s_s'])
+            self._seeds = {j: self.path_seeds.at(seconds_to_ns(t_s))}
         p, R = self._seeds[j]
-        return p[u], R[u]
+        return p[u:u + 1], R[u:u + 1]
 
     def _build(self) -> None:
-        if self.core is not None or self._initial_lengths is None or self._start_pose is None \
-                or self.task is None:
+        if self.core is not None or self._initial_lengths is None or self.path_seeds is None:
             return
         p = self.p
-        self.core = Plant(self.machine, self.errors, p['seed'], p['T_s_s'], start_position_mm=self._start_pose[0],
-                          start_R=self._start_pose[1], initial_lengths_mm=self._initial_lengths,
+        start_p, start_R = self.path_seeds.start()
+        self.core = Plant(self.machine, self.errors, p['seed'], p['T_s_s'], start_position_mm=start_p,
+                          start_R=start_R, initial_lengths_mm=self._initial_lengths,
                           servo_mode=p['servo'], axis=self.axis_limits)
 
     def _gate_open(self) -> bool:

@@ -21,6 +21,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Hashable
 
+import numpy as np
+
 NS_PER_S = 1_000_000_000
 # ROS time 0 means "no /clock received yet", so simulated time starts at or after 1 s.
 MIN_START_NS = NS_PER_S
@@ -43,6 +45,12 @@ def block_ticks(T_p_s: float, T_s_s: float) -> int:
     if n < 1:
         raise ValueError(f'T_s_s: servo period {T_s_s!r} s exceeds the path period T_p={T_p_s!r} s')
     return int(n)
+
+
+def tick_time_s(k, u, T_p_s: float, T_s_s: float):
+    """Time of servo tick u of block k, k T_p + u T_s: hexa_cnc.follower.tick_time_s's formula
+    (the same float operations), here so the plant needs no hexa_cnc import."""
+    return np.asarray(k) * T_p_s + np.asarray(u) * T_s_s
 
 
 def seconds_to_ns(seconds: float) -> int:

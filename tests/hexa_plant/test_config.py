@@ -108,3 +108,9 @@ def test_cli_bad_machine_exits_2_without_traceback(tmp_path):
     assert 'Traceback' not in proc.stderr
     assert proc.stderr.strip() == f'{bad}:2:1: wheels: unknown key (known: base, description, home_mm, limits, ' \
                                   'name, platform, units)'
+
+
+def test_control_character_is_one_line_with_its_position():
+    with pytest.raises(MachineError) as info:
+        machine_from_text('name: t\nbase: x\x07\n', 'm.yaml')
+    assert str(info.value) == "m.yaml:2:8: invalid YAML: character '\\x07' is not allowed"

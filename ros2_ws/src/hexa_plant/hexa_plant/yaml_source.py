@@ -76,6 +76,10 @@ def _construct(node, path, marks):
     return yaml.constructor.SafeConstructor().construct_object(node, deep=True)
 
 
+def _char(c) -> str:
+    return repr(chr(c) if isinstance(c, int) else c)
+
+
 def parse_yaml(text: str, filename: str = '<string>', cls=SourceError) -> YamlSource:
     """Parse ``text``; any syntax problem becomes one ``cls`` line with its position."""
     try:
@@ -84,8 +88,12 @@ def parse_yaml(text: str, filename: str = '<string>', cls=SourceError) -> YamlSo
         mark = exc.problem_mark or exc.context_mark
         pos = f'{mark.line + 1}:{mark.column + 1}' if mark else '1:1'
         raise cls(f'{filename}:{pos}: invalid YAML: {exc.problem or exc.context}') from None
+    except yaml.reader.ReaderError as exc:  # a control character: its position is a character offset
+        line = text.count('\n', 0, exc.position) + 1
+        col = exc.position - (text.rfind('\n', 0, exc.position) + 1) + 1
+        raise cls(f'{filename}:{line}:{col}: invalid YAML: character {_char(exc.character)} is not allowed') from None
     except yaml.YAMLError as exc:
-        raise cls(f'{filename}:1:1: invalid YAML: {exc}') from None
+        raise cls(f'{filename}:1:1: invalid YAML: {" ".join(str(exc).split())}') from None
     if node is None:
         return YamlSource(None, filename, {(): (1, 1)})
     marks: dict = {}

@@ -193,13 +193,12 @@ def cmd_demo(args) -> int:
     from hexa_eval.runner import SimConfig, simulate
     from hexa_plant.errors import ErrorModel
     for task in ('paper-line', 'paper-arc'):
-        rows = []
-        for errors_name, errors in (('off', ErrorModel.off()), ('on', ErrorModel())):
+        for errors_name, errors in (('off', ErrorModel.off()), ('on (defaults, seed 0)', ErrorModel())):
+            rows = []
             for order in (1, 3, 5):
                 r = simulate(SimConfig(task=task, order=order, errors=errors))
-                rows.append(({'order': order, 'T_p_s': r.config.T_p_s, 'feed_m_min': r.feed_m_min,
-                              'errors': errors_name}, r.summary))
-        print(table_rows(rows, title=f'{task}: paper machine, T_s 1 ms (errors off, then on)'))
+                rows.append(({'order': order, 'T_p_s': r.config.T_p_s, 'feed_m_min': r.feed_m_min}, r.summary))
+            print(table_rows(rows, title=f'{task} on the paper machine, T_s 1 ms, errors {errors_name}'))
     return 0
 
 

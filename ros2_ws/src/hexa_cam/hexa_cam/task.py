@@ -723,8 +723,11 @@ def _unwarp(tm: _Timing, i: np.ndarray, u: np.ndarray) -> np.ndarray:
                 newton = t - (val - target) / slope
             inside = (newton > lo_t) & (newton < hi_t)
             nxt = np.where(inside, newton, 0.5 * (lo_t + hi_t))
-            done = (val == target) | (np.abs(nxt - t) <= WARP_INVERSE_TOL_S) | (hi_t - lo_t <= WARP_INVERSE_TOL_S)
-            nxt = np.where(val == target, t, nxt)
+            # Done when the local time (hence the point on the curve, at speed F) is matched to
+            # WARP_INVERSE_TOL_S, or the time itself is pinned down that well.
+            matched = np.abs(val - target) <= WARP_INVERSE_TOL_S
+            done = matched | (np.abs(nxt - t) <= WARP_INVERSE_TOL_S) | (hi_t - lo_t <= WARP_INVERSE_TOL_S)
+            nxt = np.where(matched, t, nxt)      # t itself is the answer: keep it
             t = nxt
             if np.any(done):
                 t_c[todo[done]] = t[done]

@@ -117,6 +117,9 @@ def test_pid_servo_follows_with_a_small_following_error():
     assert pid.summary.dev_max_um > ideal.summary.dev_max_um
     following = np.abs(pid.ticks.sampled_mm - pid.ticks.setpoint_mm).max()
     assert 0.01 < following < 0.3
+    # what the servos report: set-point minus encoder reading, per axis
+    assert 10.0 < pid.following_error_max_um.max() < 300.0
+    assert len(pid.to_dict()['following_error_max_um']) == 6
     slow = run(task='paper-arc', order=3, errors=OFF, servo='pid', gains=PidGains(kp_1_s=30.0, kff=0.0))
     assert np.abs(slow.ticks.sampled_mm - slow.ticks.setpoint_mm).max() > 10 * following
 

@@ -142,6 +142,9 @@ def print_result(result, args, title=None):
     print(f'surface finish (max - min of ε_z): {s.finish_um:.3f} µm; deviation {verdict} the '
           f'{s.tolerance_um:g} µm tolerance tube; errors: {", ".join(result.config.errors.enabled()) or "off"}; '
           f'{result.simulated_s:.3f} s simulated in {result.wall_s:.2f} s')
+    if result.config.servo == 'pid':
+        print('servo following error max per axis (µm): ' +
+              ' '.join(f'{v:.3f}' for v in result.following_error_max_um))
 
 
 def _progress():

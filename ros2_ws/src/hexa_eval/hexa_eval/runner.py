@@ -168,6 +168,11 @@ class SimResult:
     feed_m_min: float = 0.0
 
     @property
+    def following_error_max_um(self) -> np.ndarray:
+        """Per axis, the largest |set-point - encoder reading| the servos saw (µm)."""
+        return np.abs(self.ticks.setpoint_mm - self.ticks.measured_mm).max(axis=0) * 1000.0
+
+    @property
     def simulated_s(self) -> float:
         return float(self.ticks.t_s[-1] + self.config.T_s_s) if len(self.ticks.t_s) else 0.0
 
@@ -176,7 +181,8 @@ class SimResult:
         out.update(order=self.config.order, T_p_ms=self.config.T_p_s * 1e3, T_s_ms=self.config.T_s_s * 1e3,
                    feed_m_min=self.feed_m_min, task=self.config.task, machine=self.config.machine,
                    seed=self.config.seed, servo=self.config.servo, errors=self.config.errors.enabled(),
-                   fkp_fallbacks=self.fkp_fallbacks, simulated_s=self.simulated_s, wall_s=self.wall_s)
+                   fkp_fallbacks=self.fkp_fallbacks, simulated_s=self.simulated_s, wall_s=self.wall_s,
+                   following_error_max_um=self.following_error_max_um.tolist())
         return out
 
 

@@ -98,8 +98,9 @@ def test_graph_equals_hexa_sim(process_run, short_config):
     from hexa_eval.runner import simulate
     sim = simulate(short_config)
     assert process_run[0].summary.to_dict() == sim.summary.to_dict()
-    drop_wall = lambda d: {k: v for k, v in d.items() if k != 'wall_s'}
-    assert drop_wall(process_run[0].to_dict()) == drop_wall(sim.to_dict())   # the JSON of `hexa sim`
+    graph, offline = process_run[0].to_dict(), sim.to_dict()
+    assert {k: graph[k] for k in offline if k != 'wall_s'} == {k: v for k, v in offline.items() if k != 'wall_s'}
+    assert graph['mode'] == 'lockstep' and graph['missed_cycles'] == 0
     np.testing.assert_array_equal(sim.ticks.position_mm, process_run[0].ticks.position_mm)
     np.testing.assert_array_equal(sim.ticks.measured_mm, process_run[0].ticks.measured_mm)
 

@@ -1,20 +1,29 @@
-"""path_follower: interpolates the set-point table, one block of N = floor(T_p/T_s)
-points per axis every T_p, on /hexa/axis_<i>/setpoint stamped with the block's first tick.
+"""path_follower: interpolates the set-point table, one block of N = floor(T_p/T_s) points
+per axis every T_p, on /hexa/axis_<i>/setpoint stamped with the block's first tick.
 
-Lock-step: the T_p timer runs on /clock; block j is published when the timer has fired
-for tick j*N and the table has arrived. After the last block an empty trajectory stamped
-at the next block start marks the end of the path."""
+Lock-step: the T_p timer runs on /clock; block j is published when the timer has fired for
+tick j*N and the table has arrived. Realtime: the timer runs on the wall clock, t0 comes from
+the plant's /hexa/status, and block j goes out one T_p ahead (at (j-1) T_p), so a servo holds
+it when its tick comes. After the last block an empty trajectory stamped at the next block
+start marks the end of the path. Blocks are raw CDR (hexa_ros.wire)."""
 from __future__ import annotations
+
+import json
+import time
 
 import numpy as np
 from rclpy.node import Node
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from hexa_cnc.follower import PathFollower
-from hexa_ros import conversions, qos, topics
+from hexa_cnc.follower import PathFollower, samples_per_interval
+from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import TickGrid, TickLoop
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+
+# Realtime: blocks published ahead of the one in progress.
+REALTIME_LOOKAHEAD_BLOCKS = 1
 
 PARAMS = [
     ParamSpec('order', 3, 'interpolation order', choices=(1, 2, 21, 3, 5)),
@@ -23,7 +32,7 @@ PARAMS = [
     ParamSpec('accel_max_mm_s2', 0.0, 'order 21 fixed acceleration [mm/s^2] (0: calculated)',
               low=0.0, high=1e9),
     ParamSpec('setpoint_resolution_mm', 1e-4, 'set-point digitization [mm] (0: off)', low=0.0, high=10.0),
-    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep',)),
+    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep', 'realtime')),
 ]
 
 
@@ -31,16 +40,24 @@ class Follower(Node):
     def __init__(self, **kwargs):
         super().__init__('path_follower', **kwargs)
         self.p = declare_all(self, PARAMS)
-        from hexa_cnc.follower import samples_per_interval
+        self.realtime = self.p['mode'] == 'realtime'
         self.N = samples_per_interval(self.p['T_p_s'], self.p['T_s_s'])
         self.ticks = TickGrid.from_periods(self.p['T_s_s'], self.N)
-        block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
         self.follower = None
-        self._pubs = {i: self.create_publisher(JointTrajectory, topics.axis_setpoint(i), qos.CONTROL)
+        self.next_block = 0           # realtime: the next block to publish
+        self.started = not self.realtime
+        self._times = [u * self.ticks.T_s_ns for u in range(self.N)]
+        control = qos.control(self.p['mode'], self.p['T_p_s'])
+        self._pubs = {i: self.create_publisher(JointTrajectory, topics.axis_setpoint(i), control)
                       for i in topics.AXES}
         self._sub = self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
-        self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_block)
-        self._timer = self.create_timer(self.ticks.block_ns / 1e9, self._on_timer)
+        if self.realtime:
+            self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
+            self._timer = self.create_timer(self.p['T_p_s'], self._on_realtime_timer)
+        else:
+            block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
+            self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_block)
+            self._timer = self.create_timer(self.ticks.block_ns / 1e9, self._on_timer)
 
     def _on_table(self, msg: JointTrajectory) -> None:
         if self.follower is not None:
@@ -50,8 +67,9 @@ class Follower(Node):
         self.follower = PathFollower(conversions.seconds(t_ns), length, vel, acc, p['order'], p['T_p_s'],
                                      p['T_s_s'], accel_max_mm_s2=p['accel_max_mm_s2'] or None,
                                      resolution_mm=p['setpoint_resolution_mm'] or None)
-        self.loop.last_tick = self.follower.n_blocks
-        self.loop.pump()
+        if not self.realtime:
+            self.loop.last_tick = self.follower.n_blocks
+            self.loop.pump()
 
     def _on_timer(self) -> None:
         self.loop.fire(self.get_clock().now().nanoseconds)
@@ -60,13 +78,28 @@ class Follower(Node):
         stamp = self.ticks.stamp_ns(j * self.N)
         if j == self.follower.n_blocks:          # end of path marker
             for i, pub in self._pubs.items():
-                pub.publish(conversions.trajectory(stamp, [conversions.LEG_NAMES[i - 1]], [], np.empty((0, 1))))
+                pub.publish(wire.trajectory(stamp, [conversions.LEG_NAMES[i - 1]], [], np.empty((0, 1))))
             return
         _, pos, vel = self.follower.block(j)
-        times = [u * self.ticks.T_s_ns for u in range(self.N)]
         for i, pub in self._pubs.items():
-            pub.publish(conversions.trajectory(stamp, [conversions.LEG_NAMES[i - 1]], times,
-                                               pos[:, i - 1:i], vel[:, i - 1:i]))
+            pub.publish(wire.trajectory(stamp, [conversions.LEG_NAMES[i - 1]], self._times,
+                                        pos[:, i - 1:i], vel[:, i - 1:i]))
+
+    # -- realtime
+    def _on_status(self, msg: String) -> None:
+        doc = json.loads(msg.data)
+        if not self.started and doc.get('state') in ('running', 'done') and doc.get('mode') == 'realtime':
+            self.ticks = TickGrid(int(doc['T_s_ns']), self.N, int(doc['t0_ns']))
+            self.started = True
+            self._on_realtime_timer()
+
+    def _on_realtime_timer(self) -> None:
+        if not self.started or self.follower is None:
+            return
+        current = (time.time_ns() - self.ticks.t0_ns) // self.ticks.block_ns
+        while self.next_block <= min(current + REALTIME_LOOKAHEAD_BLOCKS, self.follower.n_blocks):
+            self._publish_block(self.next_block)
+            self.next_block += 1
 
 
 def main(argv=None) -> int:

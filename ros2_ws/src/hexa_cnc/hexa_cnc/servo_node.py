@@ -1,18 +1,29 @@
-"""servo: one axis (parameter axis:=1..6) at T_s. For tick k it needs, stamped for k, the
-set-point block covering k (/hexa/axis_<i>/setpoint) and the measurement the plant made
-after tick k-1 (/hexa/joint_states stamped k-1); then it publishes its command stamped k
-on /hexa/axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks
-the end of the path and is answered by an empty command."""
+"""servo: one axis (parameter axis:=1..6) at T_s.
+
+Lock-step (use_sim_time): for tick k it needs, stamped for k, the set-point block covering k
+(/hexa/axis_<i>/setpoint) and the measurement the plant made after tick k-1
+(/hexa/joint_states stamped k-1); then it publishes its command stamped k on
+/hexa/axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks the end
+of the path and is answered by an empty command.
+
+Realtime (wall clock): t0 comes from the plant's /hexa/status; each timer call commands the
+current tick (now - t0) // T_s from the latest measurement and the block covering it. A tick
+whose block has not arrived is not commanded (the plant counts it as a missed cycle).
+Hot streams are raw CDR (hexa_ros.wire)."""
 from __future__ import annotations
+
+import json
+import time
 
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cnc.follower import samples_per_interval
 from hexa_cnc.servo import IdealServo, PidServo
-from hexa_ros import conversions, qos, topics
+from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import TickGrid, TickLoop
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
@@ -28,7 +39,7 @@ PARAMS = [
     ParamSpec('ki_1_s2', 0.0, 'PID integral gain [1/s^2]', low=0.0, high=1e9),
     ParamSpec('kd', 0.0, 'PID derivative gain [-]', low=0.0, high=1e3),
     ParamSpec('kff', 1.0, 'velocity feed-forward gain [-]', low=0.0, high=10.0),
-    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep',)),
+    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep', 'realtime')),
 ]
 
 
@@ -37,27 +48,46 @@ class Servo(Node):
         super().__init__('servo', **kwargs)
         p = declare_all(self, PARAMS)
         self.axis = p['axis']
+        self.realtime = p['mode'] == 'realtime'
         self.N = samples_per_interval(p['T_p_s'], p['T_s_s'])
         self.grid = TickGrid.from_periods(p['T_s_s'], self.N)
         self.core = IdealServo(1) if p['servo'] == 'ideal' else \
             PidServo(1, p['T_s_s'], p['kp_1_s'], p['ki_1_s2'], p['kd'], p['kff'])
+        self.names = [conversions.LEG_NAMES[self.axis - 1]]
         self.blocks = {}        # first tick -> (pos (N,), vel (N,)) or END
         self.measured = {}      # tick -> measured length of this axis
-        self._pub = self.create_publisher(JointState, topics.axis_command(self.axis), qos.CONTROL)
-        self.create_subscription(JointTrajectory, topics.axis_setpoint(self.axis), self._on_block, qos.CONTROL)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_measured, qos.CONTROL)
-        self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
-        self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
+        self.started = not self.realtime
+        self.ended = False
+        self.last_tick = -1     # realtime: the last tick commanded
+        control = qos.control(p['mode'], p['T_s_s'])
+        self._pub = self.create_publisher(JointState, topics.axis_command(self.axis), control)
+        self.create_subscription(JointTrajectory, topics.axis_setpoint(self.axis), self._on_block,
+                                 qos.control(p['mode'], p['T_p_s']), raw=True)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_measured, control, raw=True)
+        if self.realtime:
+            self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
+            self._timer = self.create_timer(p['T_s_s'], self._on_realtime_timer)
+        else:
+            self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
+            self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
 
-    def _on_block(self, msg: JointTrajectory) -> None:
-        stamp, _, pos, vel, _ = conversions.trajectory_arrays(msg)
+    def _on_block(self, data: bytes) -> None:
+        stamp, _, _, pos, vel, _ = wire.read_trajectory(data)
         start = self.grid.tick(stamp)
-        self.blocks[start] = END if pos.shape[0] == 0 else (pos[:, 0], vel[:, 0])
-        self.loop.pump()
+        if pos.shape[0] == 0:
+            self.blocks[start] = END
+        else:
+            self.blocks[start] = (pos[:, 0], vel[:, 0] if vel.shape[0] else np.zeros(pos.shape[0]))
+        if not self.realtime:
+            self.loop.pump()
 
-    def _on_measured(self, msg: JointState) -> None:
-        stamp, position, _ = conversions.joint_state_arrays(msg)
-        self.measured[self.grid.tick(stamp)] = position[self.axis - 1]
+    def _on_measured(self, data: bytes) -> None:
+        stamp, _, position, _, _ = wire.read_joint_state(data)
+        k = self.grid.tick(stamp)
+        if self.realtime:
+            self.measured = {k: position[self.axis - 1]}    # only the latest matters
+            return
+        self.measured[k] = position[self.axis - 1]
         self.loop.pump()
 
     def _on_timer(self) -> None:
@@ -70,17 +100,44 @@ class Servo(Node):
         start = (k // self.N) * self.N
         block = self.blocks[start]
         measured = self.measured.pop(k - 1)
-        stamp = self.grid.stamp_ns(k)
-        name = [conversions.LEG_NAMES[self.axis - 1]]
         if block is END:
             self.loop.last_tick = k
-            self._pub.publish(conversions.joint_state(stamp, name, []))
+            self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
             return
-        u = k - start
-        cmd = self.core.step(block[0][u:u + 1], block[1][u:u + 1], np.array([measured]))
-        self._pub.publish(conversions.joint_state(stamp, name, cmd.position_mm, cmd.velocity_mm_s))
-        if u == self.N - 1:
+        self._command(k, block, k - start, measured)
+        if k - start == self.N - 1:
             del self.blocks[start]
+
+    def _command(self, k: int, block, u: int, measured: float) -> None:
+        cmd = self.core.step(block[0][u:u + 1], block[1][u:u + 1], np.array([measured]))
+        self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, cmd.position_mm, cmd.velocity_mm_s))
+
+    # -- realtime
+    def _on_status(self, msg: String) -> None:
+        doc = json.loads(msg.data)
+        if not self.started and doc.get('state') in ('running', 'done') and doc.get('mode') == 'realtime':
+            self.grid = TickGrid(int(doc['T_s_ns']), self.N, int(doc['t0_ns']))
+            self.started = True
+
+    def _on_realtime_timer(self) -> None:
+        if not self.started or self.ended or not self.measured:
+            return
+        k = self.grid.ticks_reached(time.time_ns())
+        if k <= self.last_tick or k < 0:
+            return
+        self.last_tick = k
+        start = (k // self.N) * self.N
+        block = self.blocks.get(start)
+        if block is None:
+            return                                   # the follower is late: a missed cycle
+        if block is END:
+            self.ended = True
+            self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
+            return
+        for old in [s for s in self.blocks if s < start]:
+            del self.blocks[old]
+        (measured,) = self.measured.values()
+        self._command(k, block, k - start, measured)
 
 
 def main(argv=None) -> int:

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from hexa_eval.runner import SimResult
 
 BAG_VERSION = 9
 TYPESTORE = Stores.ROS2_KILTED
@@ -56,24 +59,82 @@ class BagWriter:
             self.closed = True
 
 
-def read_messages(path: str | Path, topics=None):
-    """Yield (topic, bag timestamp ns, deserialized message) in bag order."""
+def _records(path: str | Path, topics=None):
+    """(connection, bag timestamp ns, serialized bytes) in bag order; damage -> BagError."""
     path = Path(path)
     if not (path / 'metadata.yaml').exists():
         raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    try:
+        with Reader(path) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            for conn, t, data in reader.messages(connections=conns):
+                yield conn, t, data
+    except Exception as exc:       # rosbags' reader errors: a damaged or foreign bag
+        first = str(exc).splitlines()[0] if str(exc) else ''
+        raise BagError(f'{path}: cannot read the bag ({type(exc).__name__}: {first})') from None
+
+
+def read_raw(path: str | Path, topics=None):
+    """Yield (topic, bag timestamp ns, serialized bytes) in bag order."""
+    for conn, t, data in _records(path, topics):
+        yield conn.topic, t, data
+
+
+def read_messages(path: str | Path, topics=None):
+    """Yield (topic, bag timestamp ns, deserialized message) in bag order."""
     store = typestore()
-    with Reader(path) as reader:
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
-        for conn, t, data in reader.messages(connections=conns):
-            yield conn.topic, t, store.deserialize_cdr(data, conn.msgtype)
+    for conn, t, data in _records(path, topics):
+        yield conn.topic, t, store.deserialize_cdr(data, conn.msgtype)
 
 
 def message_counts(path: str | Path) -> dict[str, int]:
     path = Path(path)
     if not (path / 'metadata.yaml').exists():
         raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
-    with Reader(path) as reader:
-        return {c.topic: c.msgcount for c in reader.connections}
+    try:
+        with Reader(path) as reader:
+            return {c.topic: c.msgcount for c in reader.connections}
+    except Exception as exc:
+        raise BagError(f'{path}: cannot read the bag ({type(exc).__name__})') from None
+
+
+@dataclass
+class RunResult(SimResult):
+    """A graph run's result: runner.SimResult plus the timing mode and, in realtime, what the
+    plant counted (its final /hexa/status): per servo the cycles no command was stamped for,
+    the command streams' deadline-missed events, the ticks its own timer skipped."""
+
+    mode: str = 'lockstep'
+    missed_cycles: dict = field(default_factory=dict)
+    deadline_missed: int = 0
+    plant_skipped: int = 0
+    ticks_planned: int = 0
+
+    @property
+    def missed_cycles_total(self) -> int:
+        return int(sum(self.missed_cycles.values()))
+
+    @property
+    def missed_cycle_share(self) -> float:
+        """Missed servo cycles over all servo cycles of the run (6 per tick)."""
+        cycles = N_AXES * self.ticks_planned
+        return self.missed_cycles_total / cycles if cycles else 0.0
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out.update(mode=self.mode, missed_cycles=self.missed_cycles_total,
+                   missed_cycle_share=self.missed_cycle_share, missed_by_servo=dict(self.missed_cycles),
+                   deadline_missed=self.deadline_missed, plant_skipped=self.plant_skipped)
+        return out
+
+    @classmethod
+    def from_status(cls, config, ticks, errors, summary, status: dict, wall_s: float, feed_m_min: float):
+        return cls(config, ticks, errors, summary, int(status.get('fkp_fallbacks', 0)), wall_s,
+                   feed_m_min=feed_m_min, mode=status.get('mode', 'lockstep'),
+                   missed_cycles={k: int(v) for k, v in (status.get('missed_cycles') or {}).items()},
+                   deadline_missed=int(sum((status.get('deadline_missed') or {}).values())),
+                   plant_skipped=int(status.get('plant_skipped', 0)),
+                   ticks_planned=int(status.get('ticks_planned') or status.get('n_ticks') or len(ticks.t_s)))
 
 
 def task_feed_m_min(task) -> float:
@@ -81,76 +142,97 @@ def task_feed_m_min(task) -> float:
     return task.feed_mm_s * 60.0 / 1000.0
 
 
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+class TickStreams:
+    """Per-tick samples by stamp (ns), as they arrive: the evaluator fills the two streams the
+    metrics need (tool pose, true lengths); `hexa analyze` fills all of them from a bag.
+    Every stream goes through hexa_ros.wire, the decoder of the raw bytes the nodes send."""
 
+    def __init__(self) -> None:
+        self.pose: dict[int, tuple] = {}          # stamp -> (position (3,), quaternion (4,))
+        self.sampled: dict[int, np.ndarray] = {}  # /hexa/true_joint_states position
+        self.measured: dict[int, np.ndarray] = {}
+        self.command: dict[int, dict[int, tuple]] = defaultdict(dict)   # axis -> stamp -> (pos, vel)
+        self.setpoint: dict[int, dict[int, float]] = defaultdict(dict)  # axis -> stamp -> pos
+        self.duplicates: list[str] = []
 
-def _by_stamp(items, what: str) -> dict[int, object]:
-    out = {}
-    for stamp, value in items:
-        if stamp in out:
-            raise BagError(f'{what}: two messages stamped {stamp} ns')
-        out[stamp] = value
-    return out
+    def _put(self, table: dict, stamp: int, value, what: str) -> None:
+        if stamp in table:
+            self.duplicates.append(f'{what}: two messages stamped {stamp} ns')
+        table[stamp] = value
 
-
-def ticks_from_messages(messages, T_s_ns: int, t0_ns: int, n_per_block: int, T_p_s: float, T_s_s: float):
-    """Assemble runner Ticks from the per-tick streams (every tick must be present)."""
-    from hexa_cnc.follower import tick_time_s
-    from hexa_eval.runner import Ticks
-    js, true_js, pose = [], [], []
-    cmd = defaultdict(list)
-    sp = defaultdict(list)
-    for topic, msg in messages:
-        if topic == '/hexa/joint_states':
-            js.append((_stamp_ns(msg.header.stamp), np.asarray(msg.position, dtype=float)))
+    def add(self, topic: str, data, T_s_ns: int | None = None) -> bool:
+        """Decode one serialized message of a per-tick topic; False if the topic is not one."""
+        from hexa_ros import wire
+        if topic == '/hexa/tool_pose':
+            stamp, _, p, q = wire.read_pose_stamped(data)
+            self._put(self.pose, stamp, (p, q), topic)
         elif topic == '/hexa/true_joint_states':
-            true_js.append((_stamp_ns(msg.header.stamp), np.asarray(msg.position, dtype=float)))
-        elif topic == '/hexa/tool_pose':
-            p, o = msg.pose.position, msg.pose.orientation
-            pose.append((_stamp_ns(msg.header.stamp), (np.array([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w]))))
+            stamp, _, pos, _, _ = wire.read_joint_state(data)
+            self._put(self.sampled, stamp, pos, topic)
+        elif topic == '/hexa/joint_states':
+            stamp, _, pos, _, _ = wire.read_joint_state(data)
+            self._put(self.measured, stamp, pos, topic)
         elif topic.startswith('/hexa/axis_') and topic.endswith('/command'):
-            i = int(topic.split('_')[1].split('/')[0])
-            if len(msg.position):
-                cmd[i].append((_stamp_ns(msg.header.stamp), (float(msg.position[0]),
-                                                              float(msg.velocity[0]) if len(msg.velocity) else 0.0)))
+            stamp, _, pos, vel, _ = wire.read_joint_state(data)
+            if pos.size:
+                self._put(self.command[_axis(topic)], stamp, (float(pos[0]), float(vel[0]) if vel.size else 0.0),
+                          topic)
         elif topic.startswith('/hexa/axis_') and topic.endswith('/setpoint'):
-            i = int(topic.split('_')[1].split('/')[0])
-            start = _stamp_ns(msg.header.stamp)
-            for u, pt in enumerate(msg.points):
-                sp[i].append((start + u * T_s_ns, float(pt.positions[0])))
-    js_by, true_by, pose_by = _by_stamp(js, 'joint_states'), _by_stamp(true_js, 'true_joint_states'), _by_stamp(pose, 'tool_pose')
-    ticks = sorted(k for k in pose_by)
-    n = len(ticks)
-    if n == 0:
-        raise BagError('no /hexa/tool_pose messages')
-    stamps = [t0_ns + j * T_s_ns for j in range(n)]
-    if ticks != stamps:
-        missing = sorted(set(stamps) - set(ticks))[:3]
-        raise BagError(f'/hexa/tool_pose: ticks missing (first missing stamps {missing})')
-    for name, table in (('joint_states', js_by), ('true_joint_states', true_by)):
-        absent = [s for s in stamps if s not in table]
-        if absent:
-            raise BagError(f'/hexa/{name}: {len(absent)} of {n} ticks missing')
-    cmd_by = {i: _by_stamp(cmd[i], f'axis_{i}/command') for i in range(1, N_AXES + 1)}
-    sp_by = {i: _by_stamp(sp[i], f'axis_{i}/setpoint') for i in range(1, N_AXES + 1)}
-    j = np.arange(n)
-    t_s = tick_time_s(j // n_per_block, j % n_per_block, T_p_s, T_s_s)
+            start, _, times, pos, _, _ = wire.read_trajectory(data)
+            table = self.setpoint[_axis(topic)]
+            for u in range(pos.shape[0]):
+                self._put(table, start + int(times[u]), float(pos[u, 0]), topic)
+        else:
+            return False
+        return True
 
-    def axes(table, pick):
-        return np.array([[pick(table[i][s]) for i in range(1, N_AXES + 1)] for s in stamps]) \
-            if all(all(s in table[i] for s in stamps) for i in range(1, N_AXES + 1)) else np.full((n, N_AXES), np.nan)
+    def stamps(self) -> list[int]:
+        """Ticks with both a tool pose and true lengths, in order."""
+        return sorted(set(self.pose) & set(self.sampled))
 
-    return Ticks(
-        t_s=np.asarray(t_s, dtype=float),
-        setpoint_mm=axes(sp_by, lambda v: v),
-        command_mm=axes(cmd_by, lambda v: v[0]),
-        command_mm_s=axes(cmd_by, lambda v: v[1]),
-        measured_mm=np.array([js_by[s] for s in stamps]),
-        sampled_mm=np.array([true_by[s] for s in stamps]),
-        position_mm=np.array([pose_by[s][0] for s in stamps]),
-        quaternion=np.array([pose_by[s][1] for s in stamps]),
-    )
+    def ticks(self, T_s_ns: int, t0_ns: int, n_per_block: int, T_p_s: float, T_s_s: float, *,
+              stamps=None, every_tick: bool = True):
+        """runner.Ticks for the given stamps (default: all complete ones). every_tick (lock-step)
+        requires ticks 0..n-1 without a gap. Streams not collected come out NaN."""
+        from hexa_cnc.follower import tick_time_s
+        from hexa_eval.runner import Ticks
+        if self.duplicates:
+            raise BagError(self.duplicates[0])
+        stamps = self.stamps() if stamps is None else list(stamps)
+        n = len(stamps)
+        if n == 0:
+            raise BagError('no tick has both /hexa/tool_pose and /hexa/true_joint_states')
+        k = (np.array(stamps, dtype=np.int64) - t0_ns) // T_s_ns
+        if np.any(t0_ns + k * T_s_ns != np.array(stamps, dtype=np.int64)):
+            raise BagError(f'stamps off the tick grid (t0 {t0_ns} ns, T_s {T_s_ns} ns)')
+        if every_tick and not np.array_equal(k, np.arange(n)):
+            missing = sorted(set(range(int(k.max()) + 1)) - set(k.tolist()))[:3]
+            raise BagError(f'/hexa/tool_pose: ticks missing (first missing ticks {missing})')
+
+        def axes(table, pick):
+            out = np.full((n, N_AXES), np.nan)
+            for i in range(1, N_AXES + 1):
+                col = table.get(i, {})
+                for j, s in enumerate(stamps):
+                    if s in col:
+                        out[j, i - 1] = pick(col[s])
+            return out
+
+        measured = np.array([self.measured.get(s, np.full(N_AXES, np.nan)) for s in stamps])
+        return Ticks(
+            t_s=np.asarray(tick_time_s(k // n_per_block, k % n_per_block, T_p_s, T_s_s), dtype=float),
+            setpoint_mm=axes(self.setpoint, lambda v: v),
+            command_mm=axes(self.command, lambda v: v[0]),
+            command_mm_s=axes(self.command, lambda v: v[1]),
+            measured_mm=measured.reshape(n, N_AXES),
+            sampled_mm=np.array([self.sampled[s] for s in stamps]),
+            position_mm=np.array([self.pose[s][0] for s in stamps]),
+            quaternion=np.array([self.pose[s][1] for s in stamps]),
+        )
+
+
+def _axis(topic: str) -> int:
+    return int(topic.split('_')[1].split('/')[0])
 
 
 def _last_json(path, topic):
@@ -165,7 +247,8 @@ def analyze_bag(path: str | Path):
     tick grid and FKP fallbacks from the plant's final /hexa/status, every tick from the
     streams; evaluated by hexa_eval.runner.evaluate like `hexa sim` and the evaluator."""
     import time
-    from hexa_eval.runner import SimConfig, SimResult, evaluate, prepare
+    from hexa_eval.runner import SimConfig, evaluate, prepare
+    from hexa_ros.wire import WireError
     wall0 = time.perf_counter()
     config_doc = _last_json(path, '/hexa/config')
     if config_doc is None:
@@ -176,15 +259,19 @@ def analyze_bag(path: str | Path):
         raise BagError(f'{path}: the run did not finish (last /hexa/status state: {state})')
     config = SimConfig.from_dict(config_doc)
     prep = prepare(config)
-    f = prep.follower
-    wanted = {'/hexa/joint_states', '/hexa/true_joint_states', '/hexa/tool_pose'}
-    wanted |= {f'/hexa/axis_{i}/command' for i in range(1, N_AXES + 1)}
-    wanted |= {f'/hexa/axis_{i}/setpoint' for i in range(1, N_AXES + 1)}
-    msgs = ((topic, msg) for topic, _, msg in read_messages(path, wanted))
-    ticks = ticks_from_messages(msgs, int(status['T_s_ns']), int(status['t0_ns']), f.n_per_block,
-                                config.T_p_s, config.T_s_s)
-    if len(ticks.t_s) != prep.n_ticks:
+    streams = TickStreams()
+    try:
+        for topic, _, data in read_raw(path):
+            streams.add(topic, data)
+    except WireError as exc:
+        raise BagError(f'{path}: {exc}') from None
+    realtime = status.get('mode') == 'realtime'
+    ticks = streams.ticks(int(status['T_s_ns']), int(status['t0_ns']), prep.follower.n_per_block,
+                          config.T_p_s, config.T_s_s, every_tick=not realtime)
+    if len(ticks.t_s) != int(status['n_ticks']):
+        raise BagError(f'{path}: {len(ticks.t_s)} ticks recorded, the plant stepped {status["n_ticks"]}')
+    if not realtime and len(ticks.t_s) != prep.n_ticks:
         raise BagError(f'{path}: {len(ticks.t_s)} ticks recorded, the run has {prep.n_ticks}')
     errors, summary = evaluate(prep, ticks)
-    return SimResult(config, ticks, errors, summary, int(status.get('fkp_fallbacks', 0)),
-                     time.perf_counter() - wall0, feed_m_min=task_feed_m_min(prep.task))
+    return RunResult.from_status(config, ticks, errors, summary, status, time.perf_counter() - wall0,
+                                 task_feed_m_min(prep.task))

@@ -1,15 +1,19 @@
 """evaluator: the paper's §4 metrics, live and at the end.
 
-Reads every per-tick stream with reliable keep-all QoS (it is not in the lock-step
-barrier). Every DIAG_PERIOD_S it evaluates the ticks completed since the last report and
-publishes /hexa/diagnostics; when the plant reports 'done' and every tick has arrived it
-evaluates the whole run with hexa_eval.runner.evaluate (the function `hexa sim` and
-`hexa analyze` use) and publishes /hexa/summary (JSON, transient_local). It also
-publishes the run's SimConfig on /hexa/config so a bag alone can be analysed."""
+It reads the two streams the metrics need, /hexa/tool_pose and /hexa/true_joint_states,
+raw with reliable keep-all QoS (it is not in the lock-step barrier), decoded by
+hexa_ros.wire as `hexa analyze` decodes a bag. Every DIAG_PERIOD_S it evaluates the ticks
+completed since the last report and publishes /hexa/diagnostics; when the plant reports
+'done' and every tick it stepped has arrived it evaluates the whole run with
+hexa_eval.runner.evaluate (the function `hexa sim` and `hexa analyze` use) and publishes
+/hexa/summary (JSON, transient_local). It also publishes the run's SimConfig on
+/hexa/config so a bag alone can be analysed."""
 from __future__ import annotations
 
 import json
 import math
+
+import numpy as np
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
@@ -17,12 +21,11 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory
 
-from hexa_eval.bag import task_feed_m_min, ticks_from_messages
-from hexa_eval.runner import SimConfig, SimResult, evaluate, prepare
+from hexa_eval.bag import BagError, RunResult, TickStreams, task_feed_m_min
+from hexa_eval.metrics import MetricsError
+from hexa_eval.runner import SimConfig, evaluate, prepare
 from hexa_ros import conversions, qos, topics
-from hexa_ros.lockstep import TickGrid
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -79,96 +82,100 @@ class Evaluator(Node):
         values = declare_all(self, config_specs())
         self.config = unflatten_config(values)
         self.prep = prepare(self.config)
-        f = self.prep.follower
-        self.grid = TickGrid.for_run(self.config.T_p_s, self.config.T_s_s)
         self.n_ticks = self.prep.n_ticks
-        self.messages = []           # (topic, msg) in arrival order
-        self.counts = {}
-        self.status = None
+        self.streams = TickStreams()
+        self.status = None           # the plant's last /hexa/status (tick grid, final counts)
         self.summary = None
-        self._live_from = 0
+        self.result = None
+        self._live_upto = None       # last stamp evaluated live
         self._live = {}
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self._pub_config.publish(String(data=json.dumps(self.config.to_dict())))
-        streams = [(JointState, topics.JOINT_STATES), (JointState, topics.TRUE_JOINT_STATES),
-                   (PoseStamped, topics.TOOL_POSE)]
-        streams += [(JointState, topics.axis_command(i)) for i in topics.AXES]
-        streams += [(JointTrajectory, topics.axis_setpoint(i)) for i in topics.AXES]
-        for msg_type, name in streams:
-            self.create_subscription(msg_type, name, self._collect(name), qos.OBSERVER)
+        for msg_type, name in ((PoseStamped, topics.TOOL_POSE), (JointState, topics.TRUE_JOINT_STATES)):
+            self.create_subscription(msg_type, name, self._collect(name), qos.OBSERVER, raw=True)
         self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
-        # what a complete run delivers on each stream
-        self.expected = {topics.JOINT_STATES: self.n_ticks + 1, topics.TRUE_JOINT_STATES: self.n_ticks,
-                         topics.TOOL_POSE: self.n_ticks}
-        self.expected.update({topics.axis_command(i): self.n_ticks + 1 for i in topics.AXES})
-        self.expected.update({topics.axis_setpoint(i): f.n_blocks + 1 for i in topics.AXES})
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(DIAG_PERIOD_S, self._diagnose, clock=steady)
 
     def _collect(self, name: str):
-        def on_message(msg) -> None:
-            self.messages.append((name, msg))
-            self.counts[name] = self.counts.get(name, 0) + 1
-            self._maybe_finish()
+        def on_message(data: bytes) -> None:
+            self.streams.add(name, data)
+            if self.status is not None and self.status.get('state') == 'done':
+                self._maybe_finish()
         return on_message
 
     def _on_status(self, msg: String) -> None:
-        self.status = json.loads(msg.data)
+        doc = json.loads(msg.data)
+        if self.status is None or self.status.get('state') != 'done':
+            self.status = doc
         self._maybe_finish()
 
-    def _complete(self) -> bool:
-        return all(self.counts.get(t, 0) >= n for t, n in self.expected.items())
-
-    def _ticks(self):
-        return ticks_from_messages(self.messages, self.grid.T_s_ns, self.grid.t0_ns,
-                                   self.prep.follower.n_per_block, self.config.T_p_s, self.config.T_s_s)
+    def _ticks(self, stamps=None):
+        st = self.status
+        return self.streams.ticks(int(st['T_s_ns']), int(st['t0_ns']), self.prep.follower.n_per_block,
+                                  self.config.T_p_s, self.config.T_s_s, stamps=stamps,
+                                  every_tick=st.get('mode', 'lockstep') == 'lockstep')
 
     def _maybe_finish(self) -> None:
-        if self.summary is not None or self.status is None or self.status.get('state') != 'done':
+        st = self.status
+        if self.summary is not None or st is None or st.get('state') != 'done':
             return
-        if not self._complete():
-            return
-        ticks = self._ticks()
-        errors, summary = evaluate(self.prep, ticks)
-        result = SimResult(self.config, ticks, errors, summary, int(self.status.get('fkp_fallbacks', 0)),
-                           feed_m_min=task_feed_m_min(self.prep.task))
-        self.result = result
-        self.summary = summary
-        doc = {'summary': summary.to_dict(), 'result': result.to_dict(), 'n_ticks': int(len(ticks.t_s))}
-        self._pub_summary.publish(String(data=json.dumps(doc)))
-        self._publish_diag(summary.to_dict(), final=True)
-
-    def _diagnose(self) -> None:
-        if self.summary is not None:
-            return
-        n = min(self.counts.get(topics.TOOL_POSE, 0), self.counts.get(topics.TRUE_JOINT_STATES, 0))
-        if n <= self._live_from + 1:
+        if len(self.streams.pose) < st['n_ticks'] or len(self.streams.sampled) < st['n_ticks']:
             return
         try:
             ticks = self._ticks()
-        except Exception:       # a stream is still behind the others: report next time
+            errors, summary = evaluate(self.prep, ticks)
+        except (BagError, MetricsError) as exc:     # published, so the launcher can name it
+            self.summary = False
+            self._pub_summary.publish(String(data=json.dumps({'error': f'evaluator: {exc}'})))
             return
-        part = type(ticks)(*(getattr(ticks, f)[self._live_from:] for f in ticks.__dataclass_fields__))
-        _, chunk = evaluate(self.prep, part)
-        self._live_from = len(ticks.t_s)
-        c = chunk.to_dict()
+        self.result = RunResult.from_status(self.config, ticks, errors, summary, st, 0.0,
+                                            task_feed_m_min(self.prep.task))
+        self.summary = summary
+        k = (np.asarray(self.streams.stamps(), dtype=np.int64) - int(st['t0_ns'])) // int(st['T_s_ns'])
+        doc = {'summary': summary.to_dict(), 'result': self.result.to_dict(), 'n_ticks': int(len(ticks.t_s)),
+               'config': self.config.to_dict(), 'ticks_planned': self.result.ticks_planned,
+               'ticks': k.tolist() if st.get('mode') == 'realtime' else None}
+        self._pub_summary.publish(String(data=json.dumps(doc)))
+        final = summary.to_dict()
+        if st.get('mode') == 'realtime':
+            final.update(missed_cycles=self.result.missed_cycles_total,
+                         missed_cycle_share=self.result.missed_cycle_share)
+        self._publish_diag(final, final=True)
+
+    def _diagnose(self) -> None:
+        """Live figures over the ticks complete since the last report (cutting ticks only)."""
+        if self.summary is not None or self.status is None or 't0_ns' not in self.status:
+            return
+        stamps = [s for s in self.streams.stamps() if self._live_upto is None or s > self._live_upto]
+        if len(stamps) < 2:
+            return
+        try:
+            _, chunk = evaluate(self.prep, self._ticks(stamps))
+        except (BagError, MetricsError):   # no cutting tick in this stretch (lead moves)
+            chunk = None
+        self._live_upto = stamps[-1]
+        self._live['ticks'] = self._live.get('ticks', 0) + len(stamps)
+        c = chunk.to_dict() if chunk is not None else {}
         for key in ('eps_max_um', 'ez_max_um', 'dev_max_um'):
             if c.get(key) is not None:
                 self._live[key] = max(self._live.get(key, -math.inf), c[key])
         for key in ('eps_min_um', 'ez_min_um'):
             if c.get(key) is not None:
                 self._live[key] = min(self._live.get(key, math.inf), c[key])
-        self._live['ticks'] = self._live_from
         self._publish_diag(self._live, final=False)
 
     def _publish_diag(self, values: dict, final: bool) -> None:
+        done = self._live.get('ticks', 0)
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name='hexa/evaluator', hardware_id='hexa',
-                              message='run summary' if final else f'live, {self._live_from} of {self.n_ticks} ticks')
+                              message='run summary' if final else f'live, {done} of {self.n_ticks} ticks')
         st.values = [KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[st])
-        arr.header.stamp = conversions.time_msg(self.get_clock().now().nanoseconds)
+        # stamped with the last tick evaluated: the run's own time, whatever the mode
+        last = max(self.streams.stamps(), default=0) if final else (self._live_upto or 0)
+        arr.header.stamp = conversions.time_msg(last)
         self._pub_diag.publish(arr)
 
 

@@ -5,8 +5,9 @@ Every node gets a generated standard ROS parameters file. Processes run loopback
 the run's own ROS_DOMAIN_ID (hexa_ros.env). The launcher watches them: a process that
 exits, or a plant that reports a stall (or stops reporting), ends the run with the node
 named. Whatever happens, every process it started is stopped by PID: SIGINT, then SIGKILL
-after a grace period. The result is the evaluator's live summary plus, for the per-tick
-arrays, the bag the recorder wrote (a temporary one when no --bag was asked for).
+of its process group after a grace period. The result is the evaluator's live summary plus,
+for the per-tick arrays, the bag the recorder wrote (a temporary one when no --bag was asked
+for); in realtime mode it also carries the missed servo cycles the plant counted.
 """
 from __future__ import annotations
 
@@ -21,13 +22,20 @@ from pathlib import Path
 
 import yaml
 
-from hexa_eval.runner import SimConfig, SimResult, prepare
+from hexa_eval.runner import SimConfig, prepare
 
 MODES = ('lockstep', 'realtime')
 GRACE_S = 3.0
 STATUS_SILENCE_S = 10.0   # the plant reports every 0.25 s; silence this long means it is gone
 STARTUP_S = 60.0          # time for every node to start and the plant to begin ticking
 DRAIN_S = 60.0
+WATCH_SLICE_S = 0.05      # the launcher checks processes and status this often
+# Node start order: observers first so they match every stream from its start; the plant last.
+START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
+# Readers the plant waits for before tick 0: six servos (and the recorder) read
+# /hexa/joint_states; the evaluator (and the recorder) read /hexa/tool_pose.
+JOINT_STATE_READERS = 6
+TOOL_POSE_READERS = 1
 
 
 class GraphError(RuntimeError):
@@ -59,14 +67,20 @@ class NodeSpec:
                              '(only the hexa nodes can); run without --composed') from None
 
 
-def node_plan(config: SimConfig, *, mode: str, bag_dir: Path, replace: dict[str, str] | None = None) -> list[NodeSpec]:
-    """The run's nodes with their parameters (what the generated YAML files hold)."""
+def node_plan(config: SimConfig, *, mode: str, bag_dir: Path | None, replace: dict[str, str] | None = None,
+              fkp_batch: str = 'block') -> list[NodeSpec]:
+    """The run's nodes with their parameters (what the generated YAML files hold); the
+    recorder only when there is a bag to write."""
     from hexa_eval.evaluator_node import flatten_config
     c = config
+    # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
+    # the evaluator (stamps diagnostics with the ticks it evaluated) never read it, and each
+    # /clock reader is one more process woken every tick, so they do not subscribe.
     sim = {'use_sim_time': mode == 'lockstep'}
+    no_clock = {'use_sim_time': False}
     e = c.errors
     specs = [
-        NodeSpec('cam', 'hexa_cam', 'cam', {**sim, 'task': c.task, 'machine': c.machine,
+        NodeSpec('cam', 'hexa_cam', 'cam', {**no_clock, 'task': c.task, 'machine': c.machine,
                  'feed_m_min': float(c.feed_m_min or 0.0), 'T_p_s': c.T_p_s, 'T_c_s': float(c.T_c_s or 0.0),
                  'chord_mm': -1.0 if c.chord_mm is None else float(c.chord_mm), 'derivatives': c.derivatives,
                  'cad_resolution_mm': float(e.cad_resolution_mm)}),
@@ -80,12 +94,15 @@ def node_plan(config: SimConfig, *, mode: str, bag_dir: Path, replace: dict[str,
                      'T_p_s': c.T_p_s, 'T_s_s': c.T_s_s, 'kp_1_s': float(g.kp_1_s), 'ki_1_s2': float(g.ki_1_s2),
                      'kd': float(g.kd), 'kff': float(g.kff), 'mode': mode}))
     plant = {**sim, 'machine': c.machine, 'seed': c.seed, 'T_p_s': c.T_p_s, 'T_s_s': c.T_s_s, 'servo': c.servo,
-             'expected_readers': 8, 'mode': mode}
+             'expected_readers': JOINT_STATE_READERS + (bag_dir is not None),
+             'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),
+             'fkp_batch': fkp_batch, 'mode': mode}
     plant.update({f'errors.{k}': (float(v) if isinstance(v, float) else v) for k, v in e.to_dict().items()})
     plant.update({f'axis.{k}': float(v) for k, v in vars(c.axis).items()})
     specs.append(NodeSpec('plant', 'hexa_plant', 'plant', plant))
-    specs.append(NodeSpec('evaluator', 'hexa_eval', 'evaluator', {**sim, **flatten_config(c)}))
-    specs.append(NodeSpec('recorder', 'hexa_eval', 'recorder', {'bag_dir': str(bag_dir)}))
+    specs.append(NodeSpec('evaluator', 'hexa_eval', 'evaluator', {**no_clock, **flatten_config(c)}))
+    if bag_dir is not None:
+        specs.append(NodeSpec('recorder', 'hexa_eval', 'recorder', {'bag_dir': str(bag_dir)}))
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')
         if not pkg or not exe:
@@ -123,7 +140,7 @@ def ros_args(spec: NodeSpec, params_file: Path) -> list[str]:
 
 
 class _Processes:
-    """Children started by this launcher, stopped by PID only."""
+    """Children started by this launcher (each leads its own process group), stopped by PID."""
 
     def __init__(self):
         self.procs: dict[str, subprocess.Popen] = {}
@@ -146,6 +163,7 @@ class _Processes:
         return ' | '.join(lines[-n:])
 
     def stop(self, grace_s: float = GRACE_S):
+        """SIGINT to every live child; after grace_s, SIGKILL to what is left of its group."""
         live = [p for p in self.procs.values() if p.poll() is None]
         for p in live:
             try:
@@ -153,16 +171,21 @@ class _Processes:
             except ProcessLookupError:
                 pass
         t_end = time.monotonic() + grace_s
-        for p in live:
+        for p in self.procs.values():
             try:
                 p.wait(max(0.0, t_end - time.monotonic()))
             except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+                pass
+            try:    # the group the child leads (start_new_session): it and anything it started
+                os.killpg(p.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            p.wait()
 
 
-def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progress, stop_flag) -> None:
-    """Spin the launcher's monitor until summary + closed bag, or raise GraphError naming the node."""
+def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progress, stop_flag,
+           recording: bool) -> None:
+    """Spin the launcher's monitor until summary (+ closed bag), or raise GraphError naming the node."""
     t0 = time.monotonic()
     last_tick = -1
     while True:
@@ -177,7 +200,7 @@ def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progre
         if st is not None:
             tick = st.get('n_ticks') if st.get('state') == 'done' else st.get('tick', 0)
             if progress and tick != last_tick:
-                progress(min(int(tick or 0), n_ticks), n_ticks)
+                progress(max(0, min(int(tick or 0), n_ticks)), n_ticks)
                 last_tick = tick
             if st.get('state') == 'stalled':
                 who = ', '.join(st.get('waiting_for') or []) or 'unknown'
@@ -185,9 +208,14 @@ def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progre
                                  f'waiting for {who}')
             if st.get('state') != 'done' and monitor.status_age_s() > STATUS_SILENCE_S:
                 raise GraphError(f'plant: no status for {monitor.status_age_s():.1f} s (hung or gone)')
+            if st.get('state') == 'waiting' and time.monotonic() - t0 > STARTUP_S:
+                who = ', '.join(st.get('waiting_for') or []) or 'unknown'
+                raise GraphError(f'not started within {STARTUP_S:.0f} s: the plant is waiting for {who}')
         elif time.monotonic() - t0 > STARTUP_S:
             raise GraphError(f'plant: no status within {STARTUP_S:.0f} s of the start')
-        if monitor.summary is not None and monitor.recorder is not None:
+        if monitor.summary is not None and 'error' in monitor.summary:
+            raise GraphError(monitor.summary['error'])
+        if monitor.summary is not None and (monitor.recorder is not None or not recording):
             return
         if st is not None and st.get('state') == 'done' and time.monotonic() - monitor.status_at > DRAIN_S:
             missing = 'evaluator summary' if monitor.summary is None else 'recorder closing the bag'
@@ -196,73 +224,108 @@ def _watch(monitor_spin, monitor, procs: _Processes | None, n_ticks: int, progre
 
 def run_graph(config: SimConfig, *, mode: str = 'lockstep', composed: bool = False, bag_dir=None,
               replace: dict[str, str] | None = None, progress=None, domain_id: int | None = None,
-              stop_flag=None, on_started=None) -> SimResult:
-    """Run the node graph for config and return the result (see module docstring).
+              stop_flag=None, on_started=None, executor: str | None = None, fkp_batch: str = 'block'):
+    """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
+    With bag_dir the recorder writes every topic there and the result's per-tick arrays come
+    from the bag (`hexa analyze`); without it no recorder runs and the result holds the
+    evaluator's summary with tick times only (errors None, other per-tick arrays NaN).
     stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
-    on_started({node: pid}) is called once every process has been started.
+    on_started({node: pid}) is called once every process has been started; executor
+    ('events' or 'single', see hexa_ros.runtime) is what every node spins on.
     """
+    from hexa_ros.runtime import executor_kind
     if mode not in MODES:
         raise GraphError(f'--mode {mode}: expected one of {", ".join(MODES)}')
-    if mode == 'realtime':
-        raise GraphError('--mode realtime: not implemented by this graph yet (use lockstep)')
     if composed and replace:
         raise GraphError('--replace needs separate processes; drop --composed')
+    try:
+        executor = executor_kind(executor)
+    except ValueError as exc:
+        raise GraphError(str(exc)) from None
     wall0 = time.perf_counter()
     prep = prepare(config)
-    work = Path(tempfile.mkdtemp(prefix='hexa-run-'))
-    keep_bag = bag_dir is not None
-    bag = Path(bag_dir) if keep_bag else work / 'bag'
-    if bag.exists():
+    bag = None if bag_dir is None else Path(bag_dir)
+    if bag is not None and bag.exists():
         raise GraphError(f'{bag}: bag directory already exists')
+    work = Path(tempfile.mkdtemp(prefix='hexa-run-'))
     try:
-        specs = node_plan(config, mode=mode, bag_dir=bag, replace=replace)
+        specs = node_plan(config, mode=mode, bag_dir=bag, replace=replace, fkp_batch=fkp_batch)
         files = {s.name: write_params(work, s) for s in specs}
         if composed:
-            summary_doc = _run_composed(specs, files, prep.n_ticks, progress, domain_id, stop_flag)
+            summary_doc = _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor, mode,
+                                        bag is not None)
         else:
-            summary_doc = _run_processes(specs, files, work, prep.n_ticks, progress, domain_id, stop_flag,
-                                         on_started)
-        return _result(config, bag, summary_doc, time.perf_counter() - wall0)
+            summary_doc = _run_processes(specs, files, work, prep, progress, domain_id, stop_flag,
+                                         on_started, executor, bag is not None)
+        return _result(prep, bag, summary_doc, time.perf_counter() - wall0)
     finally:
-        shutil.rmtree(work, ignore_errors=True) if not keep_bag else shutil.rmtree(work / 'logs', ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)
 
 
-def _result(config: SimConfig, bag: Path, summary_doc: dict, wall_s: float) -> SimResult:
-    from hexa_eval.bag import analyze_bag
+def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
+    """The evaluator's summary; per-tick arrays from the bag when there is one."""
+    import numpy as np
+    from hexa_eval.bag import BagError, RunResult, analyze_bag
     from hexa_eval.metrics import Summary
-    from_bag = analyze_bag(bag)
-    from_bag.summary = Summary.from_dict(summary_doc['summary'])   # the evaluator's live numbers
-    from_bag.fkp_fallbacks = int(summary_doc['result'].get('fkp_fallbacks', 0))
-    from_bag.wall_s = wall_s
-    return from_bag
+    from hexa_eval.runner import SimConfig, Ticks
+    from hexa_cnc.follower import tick_time_s
+    summary = Summary.from_dict(summary_doc['summary'])
+    if bag is not None:
+        try:
+            result = analyze_bag(bag)
+        except BagError as exc:
+            raise GraphError(f'recorder: the bag does not hold the run ({exc})') from None
+        result.summary = summary       # the evaluator's live numbers
+        result.wall_s = wall_s
+        return result
+    doc = summary_doc['result']
+    n = int(summary_doc['n_ticks'])
+    config = SimConfig.from_dict(summary_doc['config'])
+    k = np.arange(n) if doc.get('mode') != 'realtime' else np.asarray(summary_doc['ticks'], dtype=np.int64)
+    N = prep.follower.n_per_block
+    nan6 = np.full((n, 6), np.nan)
+    ticks = Ticks(np.asarray(tick_time_s(k // N, k % N, config.T_p_s, config.T_s_s), dtype=float), nan6, nan6,
+                  nan6, nan6, nan6, np.full((n, 3), np.nan), np.full((n, 4), np.nan))
+    return RunResult(config, ticks, None, summary, int(doc.get('fkp_fallbacks', 0)), wall_s,
+                     feed_m_min=float(doc['feed_m_min']), mode=doc.get('mode', 'lockstep'),
+                     missed_cycles=dict(doc.get('missed_by_servo') or {}),
+                     deadline_missed=int(doc.get('deadline_missed', 0)),
+                     plant_skipped=int(doc.get('plant_skipped', 0)),
+                     ticks_planned=int(summary_doc.get('ticks_planned', n)))
 
 
-def _run_processes(specs, files, work: Path, n_ticks, progress, domain_id, stop_flag, on_started) -> dict:
+def _init_context(domain_id: int):
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    return ctx
+
+
+def _run_processes(specs, files, work: Path, prep, progress, domain_id, stop_flag, on_started,
+                   executor_name, recording: bool) -> dict:
+    import rclpy
     from hexa_ros.env import apply_loopback_defaults, run_environment
     from hexa_ros.monitor import RunMonitor
+    from hexa_ros.runtime import EXECUTOR_ENV, make_executor, spin_slice
     env = run_environment(domain_id=domain_id)
+    env[EXECUTOR_ENV] = executor_name
     argvs = {s.name: [str(executable_path(s.package, s.executable)), *ros_args(s, files[s.name])] for s in specs}
     (work / 'logs').mkdir(exist_ok=True)
     procs = _Processes()
     apply_loopback_defaults()
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']),
-               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    ctx = _init_context(int(env['ROS_DOMAIN_ID']))
     monitor = RunMonitor(context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = make_executor(ctx, executor_name)
     executor.add_node(monitor)
     try:
-        # observers first so they match every stream from its start
-        order = sorted(specs, key=lambda s: {'recorder': 0, 'evaluator': 1, 'plant': 3}.get(s.name, 2))
-        for s in order:
+        for s in sorted(specs, key=lambda s: START_ORDER.get(s.name, 2)):
             procs.start(s.name, argvs[s.name], env, work / 'logs' / f'{s.name}.log')
         if on_started is not None:
             on_started({n: p.pid for n, p in procs.procs.items()})
-        _watch(lambda: executor.spin_once(timeout_sec=0.1), monitor, procs, n_ticks, progress, stop_flag)
+        _watch(lambda: spin_slice(executor, WATCH_SLICE_S), monitor, procs, prep.n_ticks, progress, stop_flag,
+               recording)
         return monitor.summary
     finally:
         procs.stop()
@@ -271,31 +334,40 @@ def _run_processes(specs, files, work: Path, n_ticks, progress, domain_id, stop_
         rclpy.shutdown(context=ctx)
 
 
-def _run_composed(specs, files, n_ticks, progress, domain_id, stop_flag) -> dict:
+def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_name, mode,
+                  recording: bool) -> dict:
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from hexa_ros.env import apply_loopback_defaults, fresh_domain_id
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import stop_nodes
+    from hexa_ros.runtime import make_executor, share_sim_time, spin_slice, stop_nodes
     apply_loopback_defaults()
     if domain_id is None:
         domain_id = int(os.environ['ROS_DOMAIN_ID']) if os.environ.get('ROS_DOMAIN_ID') else fresh_domain_id()
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor(context=ctx)
+    ctx = _init_context(domain_id)
+    executor = make_executor(ctx, executor_name)
     nodes = []
     try:
         monitor = RunMonitor(context=ctx)
         executor.add_node(monitor)
-        for s in sorted(specs, key=lambda s: {'recorder': 0, 'evaluator': 1, 'plant': 3}.get(s.name, 2)):
+        for s in sorted(specs, key=lambda s: START_ORDER.get(s.name, 2)):
             try:
                 node = s.factory()(context=ctx, cli_args=ros_args(s, files[s.name]))
             except Exception as exc:
                 raise GraphError(f'{s.name}: {exc}') from None
             nodes.append(node)
             executor.add_node(node)
-        _watch(lambda: executor.spin_once(timeout_sec=0.1), monitor, None, n_ticks, progress, stop_flag)
+        if mode == 'lockstep':
+            share_sim_time(nodes)
+
+        def spin():
+            try:
+                spin_slice(executor, WATCH_SLICE_S)
+            except (KeyboardInterrupt, GraphError):
+                raise
+            except Exception as exc:    # a node's callback raised: the composed graph cannot go on
+                raise GraphError(f'composed graph: a node failed: {type(exc).__name__}: '
+                                 f'{str(exc).splitlines()[0] if str(exc) else ""}') from None
+        _watch(spin, monitor, None, prep.n_ticks, progress, stop_flag, recording)
         return monitor.summary
     finally:
         stop_nodes(executor, nodes)

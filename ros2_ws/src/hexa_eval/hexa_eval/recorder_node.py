@@ -50,7 +50,6 @@ class Recorder(Node):
             raise ValueError('recorder: bag_dir: must name the directory of the new bag')
         self.prefixes = tuple(p['prefixes'])
         self.writer = BagWriter(p['bag_dir'])
-        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self._subs = {}
         self._received = 0
         self._seen_at_scan = 0
@@ -89,7 +88,7 @@ class Recorder(Node):
         def on_message(data: bytes) -> None:
             if self.closed:
                 return
-            self.writer.write(topic, self._wall.now().nanoseconds, data)
+            self.writer.write(topic, time.time_ns(), data)
             self._received += 1
             if topic == topics.SUMMARY:
                 self._summary_seen = True

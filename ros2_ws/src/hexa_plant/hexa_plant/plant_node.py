@@ -1,22 +1,37 @@
 """plant: the true machine at T_s, and the owner of /clock in lock-step.
 
-For tick k it waits until its timer has fired for k and all six commands stamped k have
-arrived, steps the plant core once (axes, sensors, timing errors, FKP with the true
-machine) and publishes, stamped k, /hexa/joint_states (encoder readings, the servos'
-feedback), /hexa/true_joint_states (true lengths at the sampling instant) and
-/hexa/tool_pose; only then does /clock advance to k+1. Before tick 0 it publishes the
-axes' start lengths stamped k = -1. Six empty commands end the run: /hexa/status 'done'.
-While waiting it republishes /clock and, after watchdog_s without progress, reports
-'stalled' naming the servos whose commands are missing."""
+Lock-step (use_sim_time): for tick k it waits until its timer has fired for k and all six
+commands stamped k have arrived, moves the axes once (actuators, sensors, timing errors)
+and publishes, stamped k, /hexa/joint_states (encoder readings, the servos' feedback) and
+/hexa/true_joint_states (true lengths); the tool pose (FKP with the true machine) follows on
+/hexa/tool_pose, for each tick of a T_p block once its last tick is stepped (fkp_batch
+'block', the default: one stacked Newton call per block, the same bits as one per tick at a
+tenth of the cost) or every tick (fkp_batch 'tick'). Only then does /clock advance to k+1.
+Before tick 0 it publishes the axes' start lengths stamped k = -1. Six empty commands end
+the run: /hexa/status 'done'. While waiting it republishes /clock and, after watchdog_s
+without progress, reports 'stalled' naming the servos whose commands are missing.
+
+Realtime (wall clock): when every reader has matched it announces t0 (a wall time a little
+ahead) on /hexa/status; its T_s timer then steps tick (now - t0) // T_s with the latest
+command of each axis, whatever its stamp (asynchronous axes are real). It counts, per axis,
+the servo cycles for which no command ever arrived and the deadline-missed events of the
+command streams, and the ticks its own timer skipped; all go out with 'done' after the last
+tick of the set-point table.
+
+Newton seeds come from the theoretical path on /hexa/nominal_path exactly as
+hexa_eval.runner.path_seeds builds them, so the graph and `hexa sim` give the same bits.
+Hot streams are raw CDR (hexa_ros.wire)."""
 from __future__ import annotations
 
 import dataclasses
 import json
+import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -28,14 +43,15 @@ from hexa_plant.errors import ErrorModel
 from hexa_plant.kinematics import quaternions_from_matrices
 from hexa_plant.plant_model import Plant
 from hexa_plant.seeds import PathSeeds, seconds_to_ns
-from hexa_ros import conversions, qos, topics
+from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import (WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop, block_ticks,
-                               tick_time_s)
+                               realtime_start_ns, tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
 STATUS_PERIOD_S = 0.25
 END = 'end'
+FKP_BATCHES = ('block', 'tick')
 
 
 def _field_specs(prefix, instance, what):
@@ -56,9 +72,13 @@ PARAMS = [
     ParamSpec('servo', 'ideal', 'servo law the axes answer to', choices=('ideal', 'pid')),
     ParamSpec('expected_readers', 6, 'readers of /hexa/joint_states to wait for before tick 0',
               low=0, high=1000),
+    ParamSpec('expected_observers', 0, 'readers of /hexa/tool_pose to wait for before tick 0',
+              low=0, high=1000),
     ParamSpec('watchdog_s', WATCHDOG_S, 'wall seconds without progress that count as a stall',
               low=0.1, high=3600.0),
-    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep',)),
+    ParamSpec('fkp_batch', 'block', 'tool poses solved per T_p block (one stacked Newton call) or per tick',
+              choices=FKP_BATCHES),
+    ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep', 'realtime')),
 ] + _field_specs('errors', ErrorModel(), 'error model') + _field_specs('axis', AxisLimits(), 'axis model')
 
 
@@ -66,38 +86,60 @@ class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
         self.p = p = declare_all(self, PARAMS)
-        self.grid = TickGrid.for_run(p['T_p_s'], p['T_s_s'])
+        self.realtime = p['mode'] == 'realtime'
+        self.N = block_ticks(p['T_p_s'], p['T_s_s'])
+        self.grid = TickGrid.for_run(p['T_p_s'], p['T_s_s'])   # realtime: t0 moves to the start instant
         self.machine = load_machine(p['machine'])
         self.errors = ErrorModel(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('errors.')})
         self.axis_limits = AxisLimits(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('axis.')})
         self.core = None
         self._initial_lengths = None
+        self.n_table_ticks = None
+        self.path_seeds = None          # hexa_plant.seeds.PathSeeds from /hexa/nominal_path
+        self._seeds = {}                # block -> (positions (N, 3), R (N, 3, 3)) at its ticks
+        self._pending = []              # (k, sampled lengths (6,)) not yet located (fkp_batch 'block')
         self.started = False
         self.done = False
-        self.inbox = Inbox(list(topics.AXES))
-        self._pub_js = self.create_publisher(JointState, topics.JOINT_STATES, qos.CONTROL)
-        self._pub_true = self.create_publisher(JointState, topics.TRUE_JOINT_STATES, qos.CONTROL)
-        self._pub_pose = self.create_publisher(PoseStamped, topics.TOOL_POSE, qos.CONTROL)
+        self.n_stepped = 0
+        self.progress = Stopwatch()
+        control = qos.control(p['mode'], p['T_s_s'])
+        self._pub_js = self.create_publisher(JointState, topics.JOINT_STATES, control)
+        self._pub_true = self.create_publisher(JointState, topics.TRUE_JOINT_STATES, control)
+        self._pub_pose = self.create_publisher(PoseStamped, topics.TOOL_POSE, control)
         self._pub_status = self.create_publisher(String, topics.STATUS, qos.STATUS)
-        self.clock_owner = ClockOwner(self, self.grid, qos.CLOCK)
-        self._cmd_subs = [self.create_subscription(JointState, topics.axis_command(i), self._on_command(i),
-                                                   qos.CONTROL) for i in topics.AXES]
+        self.inbox = Inbox(list(topics.AXES))
+        self.latest = {i: None for i in topics.AXES}           # realtime: (tick, value) per axis
+        self.received = {i: set() for i in topics.AXES}        # realtime: ticks each axis commanded
+        self.deadline_missed = {i: 0 for i in topics.AXES}
+        self.skipped = 0                                        # realtime: ticks the plant's timer missed
+        self._held = {}                                         # realtime: command each axis holds
+        self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
-        self.N = block_ticks(p['T_p_s'], p['T_s_s'])
-        self.path_seeds = None  # hexa_plant.seeds.PathSeeds from /hexa/nominal_path
-        self._seeds = {}        # block -> (positions (N,3), R (N,3,3)): the path's pose at each tick
-        self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
-        self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
+        if self.realtime:
+            self.clock_owner = None
+            self._timer = self.create_timer(p['T_s_s'], self._on_realtime_timer)
+        else:
+            self.clock_owner = ClockOwner(self, self.grid, qos.CLOCK)
+            self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
+            self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._status_timer = self.create_timer(STATUS_PERIOD_S, self._report, clock=steady)
-        self.progress = Stopwatch()
-        self.stalled = False
+        self._status_timer = self.create_timer(STATUS_PERIOD_S, lambda: self._report(), clock=steady)
 
-    # -- start: the table's first lengths and the start pose, then the reader gate
+    def _command_subscription(self, i: int, control):
+        events = None
+        if self.realtime:
+            def on_deadline(info, i=i):
+                self.deadline_missed[i] += int(info.total_count_change)
+            events = SubscriptionEventCallbacks(deadline=on_deadline)
+        return self.create_subscription(JointState, topics.axis_command(i), self._on_command(i), control,
+                                        raw=True, event_callbacks=events)
+
+    # -- start: the table's first lengths and the path's seeds, then the reader gate
     def _on_table(self, msg: JointTrajectory) -> None:
         if self._initial_lengths is None:
             self._initial_lengths = conversions.trajectory_arrays(msg)[2][0]
+            self.n_table_ticks = (len(msg.points) - 1) * self.N
             self._build()
 
     def _on_path(self, msg: Path) -> None:
@@ -106,14 +148,6 @@ class PlantNode(Node):
             stamps, positions, quaternions = zip(*(conversions.pose_arrays(p) for p in msg.poses))
             self.path_seeds = PathSeeds(np.array(stamps, dtype=np.int64), np.array(positions), np.array(quaternions))
             self._build()
-
-    def _seed(self, k: int):
-        j, u = divmod(k, self.N)
-        if j not in self._seeds:
-            t_s = tick_time_s(j, np.arange(self.N), self.p['T_p_s'], self.p['T_s_s'])
-            self._seeds = {j: self.path_seeds.at(seconds_to_ns(t_s))}
-        p, R = self._seeds[j]
-        return p[u:u + 1], R[u:u + 1]
 
     def _build(self) -> None:
         if self.core is not None or self._initial_lengths is None or self.path_seeds is None:
@@ -127,21 +161,29 @@ class PlantNode(Node):
     def _gate_open(self) -> bool:
         return (self.core is not None
                 and all(s.get_publisher_count() >= 1 for s in self._cmd_subs)
-                and self._pub_js.get_subscription_count() >= self.p['expected_readers'])
+                and self._pub_js.get_subscription_count() >= self.p['expected_readers']
+                and self._pub_pose.get_subscription_count() >= self.p['expected_observers'])
 
     def _start(self) -> None:
+        if self.realtime:
+            self.grid = TickGrid(self.grid.T_s_ns, self.N, realtime_start_ns(time.time_ns(), self.grid.block_ns))
         self.started = True
         self.progress.touch()
-        self._pub_js.publish(conversions.joint_state(self.grid.stamp_ns(-1), conversions.LEG_NAMES,
-                                                     self._initial_lengths))
-        self.clock_owner.publish(0)
+        self._pub_js.publish(wire.joint_state(self.grid.stamp_ns(-1), conversions.LEG_NAMES, self._initial_lengths))
+        if not self.realtime:
+            self.clock_owner.publish(0)
 
-    # -- lock-step
+    # -- the tick
     def _on_command(self, i: int):
-        def on_command(msg: JointState) -> None:
-            stamp, position, velocity = conversions.joint_state_arrays(msg)
+        def on_command(data: bytes) -> None:
+            stamp, _, position, velocity, _ = wire.read_joint_state(data)
             value = END if position.size == 0 else (position[0], velocity[0] if velocity.size else 0.0)
-            self.inbox.put(self.grid.tick(stamp), i, value)
+            k = self.grid.tick(stamp)
+            if self.realtime:
+                self.latest[i] = (k, value)
+                self.received[i].add(k)
+                return
+            self.inbox.put(k, i, value)
             self.loop.pump()
         return on_command
 
@@ -149,29 +191,87 @@ class PlantNode(Node):
         if self.started:
             self.loop.fire(self.get_clock().now().nanoseconds)
 
+    def _seed(self, ks):
+        """Seeds at ticks ks (one block's worth at a time, computed once per block)."""
+        out_p, out_R = [], []
+        for k in ks:
+            j, u = divmod(k, self.N)
+            if j not in self._seeds:
+                t_s = tick_time_s(j, np.arange(self.N), self.p['T_p_s'], self.p['T_s_s'])
+                self._seeds = {j: self.path_seeds.at(seconds_to_ns(t_s))}
+            out_p.append(self._seeds[j][0][u])
+            out_R.append(self._seeds[j][1][u])
+        return np.array(out_p), np.array(out_R)
+
+    def _move(self, k: int, pos, vel) -> None:
+        """Axes and sensors for tick k; the pose follows per block or per tick."""
+        motion = self.core.move(pos, vel)
+        stamp = self.grid.stamp_ns(k)
+        self._pub_js.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.measured_mm[0]))
+        self._pub_true.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.sampled_mm[0],
+                                                motion.actual_mm[0]))
+        self._pending.append((k, motion.sampled_mm[0]))
+        self.n_stepped += 1
+        if self.p['fkp_batch'] == 'tick' or k % self.N == self.N - 1:
+            self._locate()
+
+    def _locate(self) -> None:
+        if not self._pending:
+            return
+        ks = [k for k, _ in self._pending]
+        seed_p, seed_R = self._seed(ks)
+        located = self.core.locate(np.array([s for _, s in self._pending]), seed_p, seed_R)
+        q = quaternions_from_matrices(located.R)
+        for j, k in enumerate(ks):
+            self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), located.position_mm[j], q[j],
+                                                     conversions.BASE_FRAME))
+        self._pending = []
+
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
         if any(v is END for v in cmds.values()):
             if not all(v is END for v in cmds.values()):
                 early = [f'servo_{i}' for i, v in cmds.items() if v is END]
                 raise RuntimeError(f'tick {k}: {", ".join(early)} ended the path before the others')
-            self.done = True
-            self.clock_owner.finish()
+            self._finish()
             self.loop.last_tick = k - 1
-            self._report(final_ticks=k)
             return
         pos = np.array([cmds[i][0] for i in topics.AXES])
         vel = np.array([cmds[i][1] for i in topics.AXES])
-        seed_p, seed_R = self._seed(k)
-        motion, located = self.core.step(pos, vel, seed_p, seed_R)
-        q = quaternions_from_matrices(located.R)[0]
-        stamp = self.grid.stamp_ns(k)
-        self._pub_js.publish(conversions.joint_state(stamp, conversions.LEG_NAMES, motion.measured_mm[0]))
-        self._pub_true.publish(conversions.joint_state(stamp, conversions.LEG_NAMES, motion.sampled_mm[0],
-                                                       motion.actual_mm[0]))
-        self._pub_pose.publish(conversions.pose_stamped(stamp, located.position_mm[0], q))
+        self._move(k, pos, vel)
         self.progress.touch()
         self.clock_owner.publish(k + 1)
+
+    def _on_realtime_timer(self) -> None:
+        if not self.started or self.done:
+            return
+        k = self.grid.ticks_reached(time.time_ns())
+        if k < 0 or k < self.n_stepped + self.skipped:
+            return
+        last = self.n_stepped + self.skipped            # the tick after the last one handled
+        if k >= self.n_table_ticks:
+            self.skipped += max(0, self.n_table_ticks - last)
+            self._finish()
+            return
+        self.skipped += k - last
+        pos, vel = np.empty(6), np.empty(6)
+        for i in topics.AXES:
+            got = self.latest[i]
+            # an axis that has not answered yet, or ended, holds the table's start / its last command
+            value = None if got is None else got[1]
+            if value is None or value is END:
+                value = self._held.get(i, (self._initial_lengths[i - 1], 0.0))
+            self._held[i] = value
+            pos[i - 1], vel[i - 1] = value
+        self._move(k, pos, vel)
+        self.progress.touch()
+
+    def _finish(self) -> None:
+        self._locate()
+        self.done = True
+        if self.clock_owner is not None:
+            self.clock_owner.finish()
+        self._report(final=True)
 
     # -- status and watchdog
     def _waiting_for(self) -> list[str]:
@@ -179,26 +279,41 @@ class PlantNode(Node):
             return ['cam (/hexa/setpoints, /hexa/nominal_path)']
         if not self.started:
             out = [f'servo_{i}' for i, s in zip(topics.AXES, self._cmd_subs) if s.get_publisher_count() < 1]
-            n = self._pub_js.get_subscription_count()
-            if n < self.p['expected_readers']:
-                out.append(f'{self.p["expected_readers"] - n} reader(s) of {topics.JOINT_STATES}')
+            for pub, want, what in ((self._pub_js, self.p['expected_readers'], topics.JOINT_STATES),
+                                    (self._pub_pose, self.p['expected_observers'], topics.TOOL_POSE)):
+                n = pub.get_subscription_count()
+                if n < want:
+                    out.append(f'{want - n} reader(s) of {what}')
             return out
+        if self.realtime:
+            return []
         return [f'servo_{i}' for i in self.inbox.missing(self.loop.next_tick)]
 
-    def _report(self, final_ticks: int | None = None) -> None:
+    def missed_cycles(self) -> dict:
+        """Realtime: per axis, servo cycles of the stepped ticks that no command was stamped for."""
+        n = self.n_stepped + self.skipped
+        return {f'servo_{i}': n - len({k for k in self.received[i] if 0 <= k < n}) for i in topics.AXES}
+
+    def _report(self, final: bool = False) -> None:
         if not self.started and not self.done and self._gate_open():
             self._start()
-        if self.done and final_ticks is None:
+        if self.done and not final:
             return
-        doc = {'node': self.get_name(), 't0_ns': self.grid.t0_ns, 'T_s_ns': self.grid.T_s_ns,
-               'fkp_fallbacks': 0 if self.core is None else int(self.core.fallbacks)}
-        if final_ticks is not None:
-            doc.update(state='done', n_ticks=final_ticks)
+        doc = {'node': self.get_name(), 'mode': self.p['mode'], 't0_ns': self.grid.t0_ns,
+               'T_s_ns': self.grid.T_s_ns, 'fkp_fallbacks': 0 if self.core is None else int(self.core.fallbacks)}
+        if final:
+            doc.update(state='done', n_ticks=self.n_stepped)
+            if self.realtime:
+                doc.update(missed_cycles=self.missed_cycles(), deadline_missed=self.deadline_missed,
+                           plant_skipped=self.skipped, ticks_planned=self.n_table_ticks)
         else:
+            # before tick 0 the launcher's start-up limit applies; after it, the watchdog
             idle = self.progress.idle_s()
-            state = 'stalled' if idle > self.p['watchdog_s'] else ('running' if self.started else 'waiting')
-            doc.update(state=state, tick=self.loop.next_tick, idle_s=round(idle, 3),
-                       waiting_for=self._waiting_for())
+            state = ('stalled' if idle > self.p['watchdog_s'] else 'running') if self.started else 'waiting'
+            tick = self.n_stepped + self.skipped if self.realtime else self.loop.next_tick
+            doc.update(state=state, tick=tick, idle_s=round(idle, 3), waiting_for=self._waiting_for())
+            if self.started and self.realtime:
+                doc.update(n_ticks_planned=self.n_table_ticks)
         self._pub_status.publish(String(data=json.dumps(doc)))
 
 

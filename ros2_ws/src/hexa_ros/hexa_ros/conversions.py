@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Duration as DurationMsg, Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -75,6 +74,7 @@ def pose_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:
 
 
 def quaternion_to_matrix(q_xyzw) -> np.ndarray:
+    from scipy.spatial.transform import Rotation    # here: scipy costs a servo process 0.4 s to import
     return Rotation.from_quat(np.asarray(q_xyzw, dtype=np.float64).reshape(-1, 4)).as_matrix()
 
 

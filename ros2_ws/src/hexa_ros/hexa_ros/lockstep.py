@@ -23,6 +23,8 @@ from typing import Any, Callable, Hashable
 
 import numpy as np
 
+from hexa_ros import wire
+
 NS_PER_S = 1_000_000_000
 # ROS time 0 means "no /clock received yet", so simulated time starts at or after 1 s.
 MIN_START_NS = NS_PER_S
@@ -101,6 +103,15 @@ class TickGrid:
 
     def block_of(self, k: int) -> int:
         return k // self.block_ticks
+
+
+# Realtime: the start instant is announced this far ahead (wall), so every node has it in time.
+REALTIME_LEAD_NS = 500_000_000
+
+
+def realtime_start_ns(now_ns: int, block_ns: int, lead_ns: int = REALTIME_LEAD_NS) -> int:
+    """Wall time of tick 0 in realtime mode: lead_ns from now, on a block boundary."""
+    return -(-(now_ns + lead_ns) // block_ns) * block_ns
 
 
 def stamp_to_ns(sec: int, nanosec: int) -> int:
@@ -208,7 +219,6 @@ class ClockOwner:
     def __init__(self, node, grid: TickGrid, qos, *, republish_s: float = REPUBLISH_S):
         from rclpy.clock import Clock as RclClock, ClockType
         from rosgraph_msgs.msg import Clock
-        self._msg_type = Clock
         self.grid = grid
         self.tick: int | None = None
         self._pub = node.create_publisher(Clock, '/clock', qos)
@@ -229,9 +239,7 @@ class ClockOwner:
         self._send()
 
     def _send(self) -> None:
-        msg = self._msg_type()
-        msg.clock.sec, msg.clock.nanosec = ns_to_sec_nanosec(self.grid.stamp_ns(self.tick))
-        self._pub.publish(msg)
+        self._pub.publish(wire.clock(self.grid.stamp_ns(self.tick)))    # serialized: no message object
         self._since.touch()
 
     def finish(self) -> None:

@@ -12,8 +12,9 @@
   writer). The barrier never relies on a /clock sample arriving: the clock owner
   republishes the current tick while it waits, and every node derives the tick from the
   stamps of its inputs.
-- realtime mode: volatile keep-last with a deadline of one period plus margin; deadline
-  events count missed cycles.
+- realtime mode: reliable, transient_local (a reader that matches late still gets the last
+  samples), keep-last REALTIME_DEPTH, with a deadline of one period plus margin: a stream
+  that stays silent longer raises a deadline-missed event, counted as a missed cycle.
 """
 from __future__ import annotations
 
@@ -57,7 +58,7 @@ def realtime_control(period_s: float) -> QoSProfile:
     deadline_ns = int(round(period_s * (1.0 + DEADLINE_MARGIN) * 1e9))
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REALTIME_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                       deadline=Duration(nanoseconds=deadline_ns))
 
 

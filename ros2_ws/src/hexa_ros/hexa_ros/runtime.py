@@ -4,23 +4,75 @@ one process on one executor (composed mode).
 Stopping is ours, not rclpy's: SIGINT/SIGTERM only set a flag, so a node still holding
 data (the recorder's open bag) can drain its subscriptions and close cleanly before the
 context goes down. A node may define on_stop(executor) for that.
+
+Executor: rclpy's EventsExecutor (C++, event queue) by default. The SingleThreadedExecutor
+rebuilds its wait set from every entity of every node on each wait (about 400 in the composed
+graph, ~0.5 ms per wait measured) and dispatches a callback for ~350 µs; the EventsExecutor
+dispatches one for ~85 µs (same message, same machine; 33 µs with raw messages).
+HEXA_EXECUTOR=single selects the standard one, HEXA_EXECUTOR=multi rclpy's
+MultiThreadedExecutor (2 threads; every node's callbacks stay mutually exclusive) — for
+comparison, or if the experimental executor misbehaves.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
 from typing import Callable, Iterable
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from hexa_ros.env import apply_loopback_defaults
 from hexa_ros.params import ParameterError
 
 SPIN_SLICE_S = 0.05
 EXIT_BAD_PARAMETER = 2
+EXECUTOR_ENV = 'HEXA_EXECUTOR'
+EXECUTORS = ('events', 'single', 'multi')
+MULTI_THREADS = 2
+DEFAULT_EXECUTOR = 'events'
+
+
+def executor_kind(kind: str | None = None) -> str:
+    kind = kind or os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR
+    if kind not in EXECUTORS:
+        raise ValueError(f'{EXECUTOR_ENV}: {kind!r} is not one of {", ".join(EXECUTORS)}')
+    return kind
+
+
+def make_executor(context=None, kind: str | None = None):
+    """The executor hexa nodes spin on (see the module docstring)."""
+    kind = executor_kind(kind)
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'multi':
+        return MultiThreadedExecutor(num_threads=MULTI_THREADS, context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def share_sim_time(nodes) -> int:
+    """Composed mode: one /clock subscription for all nodes of the process instead of one each.
+
+    Every node with use_sim_time has its own TimeSource subscribed to /clock, so each clock
+    tick costs one delivery per node. Here the first such node's TimeSource drives every
+    other node's clock (rclpy's TimeSource.attach_clock) and the others drop their
+    subscriptions; the nodes' use_sim_time stays true. Returns the subscriptions removed.
+    rclpy keeps the TimeSource private (Node._time_source): without it nothing is shared.
+    """
+    sources = [(n, getattr(n, '_time_source', None)) for n in nodes]
+    sources = [(n, ts) for n, ts in sources if ts is not None and ts.ros_time_is_active]
+    if len(sources) < 2:
+        return 0
+    shared = sources[0][1]
+    for node, ts in sources[1:]:
+        ts.ros_time_is_active = False          # drops its /clock subscription
+        shared.attach_clock(node.get_clock())  # ... and the shared one drives the clock
+    return len(sources) - 1
 
 
 class StopFlag:
@@ -40,8 +92,14 @@ class StopFlag:
         return self
 
 
+def spin_slice(executor, slice_s: float = SPIN_SLICE_S) -> None:
+    """Run callbacks for slice_s seconds without returning to Python between them (a future
+    nobody completes: the executors' own loop, not one spin_once call per callback)."""
+    executor.spin_until_future_complete(Future(), timeout_sec=slice_s)
+
+
 def spin_until(executor, done: Callable[[], bool], stop: StopFlag | None = None,
-               timeout_s: float | None = None) -> bool:
+               timeout_s: float | None = None, slice_s: float = SPIN_SLICE_S) -> bool:
     """Spin in slices until done() or stop or timeout; True when done() held."""
     t_end = None if timeout_s is None else time.monotonic() + timeout_s
     while not done():
@@ -49,7 +107,7 @@ def spin_until(executor, done: Callable[[], bool], stop: StopFlag | None = None,
             return False
         if t_end is not None and time.monotonic() > t_end:
             return False
-        executor.spin_once(timeout_sec=SPIN_SLICE_S)
+        spin_slice(executor, slice_s)
     return True
 
 
@@ -72,7 +130,7 @@ def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> 
     argv = sys.argv if argv is None else argv
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     node = None
     try:
         try:

@@ -1,0 +1,330 @@
+"""The per-tick messages as serialized CDR bytes, written and read without message objects.
+
+A lock-step tick moves about ten messages through the graph; building and parsing rclpy
+message objects costs 30-50 µs each (Python attribute checks per field), more than the DDS
+write and take around them. The hot streams therefore travel through raw publishers and
+subscriptions (``publish(bytes)``, ``create_subscription(..., raw=True)``) and are encoded and
+decoded here, with struct, as exactly the standard types: any ROS 2 node reads them as
+ordinary sensor_msgs/JointState, geometry_msgs/PoseStamped, trajectory_msgs/JointTrajectory
+and rosgraph_msgs/Clock, and any node's messages decode here.
+
+Format: OMG CDR (XCDR1, what rmw_fastrtps writes for ROS 2): a 4-byte encapsulation header
+(0x00 0x01 = little endian), then the fields in declaration order, each primitive aligned to
+its size counted from the end of the header; a string is a uint32 length that includes the
+terminating NUL, then the bytes and the NUL; a sequence is a uint32 count, then the elements.
+Padding is written as zeros and never read (rmw leaves it uninitialized, and may leave
+trailing bytes). The decoders read big-endian data too and reject truncated or inconsistent
+buffers with WireError. Pure Python (no rclpy): hexa_eval.bag reads recorded bytes with it.
+"""
+from __future__ import annotations
+
+import functools
+import struct
+
+import numpy as np
+
+NS_PER_S = 1_000_000_000
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+HEADER_BYTES = 4
+STAMP = struct.Struct('<iI')
+# A sequence longer than this in a per-tick message is corrupt data, not a message.
+MAX_SEQUENCE = 1 << 24
+# Decoded layouts kept per stream shape (a graph has a handful).
+LAYOUT_CACHE = 64
+
+
+class WireError(ValueError):
+    """A buffer is not a well-formed serialized message of the expected type (one line)."""
+
+
+def _stamp_bytes(ns: int) -> bytes:
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return STAMP.pack(sec, nanosec)
+
+
+def _string_bytes(text: str, offset: int) -> bytes:
+    """A CDR string starting at body offset `offset` (with its leading alignment)."""
+    data = text.encode('utf-8')
+    return b'\x00' * (-offset % 4) + struct.pack('<I', len(data) + 1) + data + b'\x00'
+
+
+class _Layout:
+    """One message shape with every length fixed: the constant frame_id / name bytes after the
+    stamp, then one struct for the rest. items: ('seq', n) a float64 sequence of n, ('count', m)
+    a bare uint32, ('time',) an int32 + uint32 pair (a Duration)."""
+
+    __slots__ = ('fixed', 'struct', 'items', 'names')
+
+    def __init__(self, frame_id: str, names, items) -> None:
+        offset = 8                                              # the body after the stamp
+        fixed = _string_bytes(frame_id, offset)
+        offset += len(fixed)
+        if names is not None:
+            part = b'\x00' * (-offset % 4) + struct.pack('<I', len(names))
+            offset += len(part)
+            for name in names:
+                s = _string_bytes(name, offset)
+                part += s
+                offset += len(s)
+            fixed += part
+        self.fixed = fixed
+        self.names = None if names is None else list(names)
+        self.items = tuple(items)
+        fmt = f'<{len(fixed)}s'
+        for item in self.items:
+            pad = -offset % 4
+            if item[0] == 'time':
+                fmt += f'{pad}xiI'
+                offset += pad + 8
+                continue
+            fmt += f'{pad}xI'
+            offset += pad + 4
+            if item[0] == 'seq' and item[1]:
+                pad = -offset % 8
+                fmt += f'{pad}x{item[1]}d'
+                offset += pad + 8 * item[1]
+        self.struct = struct.Struct(fmt)
+
+    def unpack(self, data):
+        """Field values, or None when data does not have exactly this layout."""
+        if len(data) < HEADER_BYTES + 8 + self.struct.size or data[1] != 1:
+            return None
+        values = self.struct.unpack_from(data, HEADER_BYTES + 8)
+        if values[0] != self.fixed:
+            return None
+        out, j = [], 1
+        for item in self.items:
+            if item[0] == 'time':
+                out.append(values[j] * NS_PER_S + values[j + 1])
+                if values[j + 1] >= NS_PER_S:
+                    return None
+                j += 2
+                continue
+            if values[j] != item[1]:
+                return None
+            j += 1
+            if item[0] == 'seq':
+                out.append(values[j:j + item[1]])
+                j += item[1]
+        return out
+
+
+# -- writing -------------------------------------------------------------------------------------
+def clock(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/Clock."""
+    return ENCAPSULATION_LE + _stamp_bytes(stamp_ns)
+
+
+def _values(a) -> list:
+    return np.asarray(a, dtype=float).ravel().tolist()
+
+
+@functools.lru_cache(maxsize=LAYOUT_CACHE)
+def _joint_state_layout(frame_id: str, names: tuple, counts: tuple) -> _Layout:
+    return _Layout(frame_id, names, [('seq', n) for n in counts])
+
+
+def joint_state(stamp_ns: int, names, position, velocity=(), effort=(), frame_id: str = '') -> bytes:
+    """sensor_msgs/JointState."""
+    pos, vel, eff = _values(position), _values(velocity), _values(effort)
+    lay = _joint_state_layout(frame_id, tuple(names), (len(pos), len(vel), len(eff)))
+    return (ENCAPSULATION_LE + _stamp_bytes(stamp_ns)
+            + lay.struct.pack(lay.fixed, len(pos), *pos, len(vel), *vel, len(eff), *eff))
+
+
+@functools.lru_cache(maxsize=LAYOUT_CACHE)
+def _pose_layout(frame_id: str) -> _Layout:
+    # Pose: 7 float64 in a row; written as one 'seq' of 7 without its count.
+    lay = _Layout(frame_id, None, [])
+    offset = 8 + len(lay.fixed)
+    lay.struct = struct.Struct(f'<{len(lay.fixed)}s{-offset % 8}x7d')
+    return lay
+
+
+def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str) -> bytes:
+    """geometry_msgs/PoseStamped (Point x y z, Quaternion x y z w)."""
+    lay = _pose_layout(frame_id)
+    p = np.asarray(position_mm, dtype=float).reshape(3).tolist()
+    q = np.asarray(quaternion_xyzw, dtype=float).reshape(4).tolist()
+    return ENCAPSULATION_LE + _stamp_bytes(stamp_ns) + lay.struct.pack(lay.fixed, *p, *q)
+
+
+@functools.lru_cache(maxsize=LAYOUT_CACHE)
+def _trajectory_layout(frame_id: str, names: tuple, m: int, rates: tuple) -> _Layout:
+    n = len(names)
+    point = [('seq', n)] + [('seq', n if have else 0) for have in rates] + [('seq', 0), ('time',)]
+    return _Layout(frame_id, names, [('count', m)] + point * m)
+
+
+def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None,
+               frame_id: str = '') -> bytes:
+    """trajectory_msgs/JointTrajectory; arrays (m, n_joints), missing rates -> empty sequences."""
+    names = tuple(names)
+    m, n = len(times_ns), len(names)
+    rows = [np.asarray(position, dtype=float).reshape(m, n).tolist()]
+    rows += [None if a is None else np.asarray(a, dtype=float).reshape(m, n).tolist() for a in (velocity, accel)]
+    lay = _trajectory_layout(frame_id, names, m, (velocity is not None, accel is not None))
+    args = [lay.fixed, m]
+    for j in range(m):
+        for a in rows:
+            if a is None:
+                args.append(0)
+            else:
+                args.append(n)
+                args.extend(a[j])
+        args.append(0)                                          # effort
+        args.extend(divmod(int(times_ns[j]), NS_PER_S))        # time_from_start
+    return ENCAPSULATION_LE + _stamp_bytes(stamp_ns) + lay.struct.pack(*args)
+
+
+# -- reading -------------------------------------------------------------------------------------
+class _Reader:
+    """Field-by-field CDR reader (the general path; learns each new layout for the fast one)."""
+
+    __slots__ = ('data', 'pos', 'end', 'order', 'what')
+
+    def __init__(self, data, what: str) -> None:
+        self.data = data
+        self.what = what
+        if len(data) < HEADER_BYTES:
+            raise WireError(f'{what}: {len(data)} bytes, shorter than the CDR header')
+        if data[0] != 0 or data[1] not in (0, 1):
+            raise WireError(f'{what}: encapsulation {bytes(data[:2]).hex()} is not plain CDR')
+        self.order = '<' if data[1] == 1 else '>'
+        self.pos = HEADER_BYTES
+        self.end = len(data)
+
+    def _take(self, n: int, align: int) -> int:
+        self.pos += -(self.pos - HEADER_BYTES) % align
+        start = self.pos
+        self.pos += n
+        if self.pos > self.end:
+            raise WireError(f'{self.what}: truncated at byte {start} (needs {n} of {self.end - start} left)')
+        return start
+
+    def u32(self) -> int:
+        return struct.unpack_from(self.order + 'I', self.data, self._take(4, 4))[0]
+
+    def count(self) -> int:
+        n = self.u32()
+        if n > MAX_SEQUENCE:
+            raise WireError(f'{self.what}: sequence of {n} elements')
+        return n
+
+    def stamp(self) -> int:
+        sec, nanosec = struct.unpack_from(self.order + 'iI', self.data, self._take(8, 4))
+        if nanosec >= NS_PER_S:
+            raise WireError(f'{self.what}: nanosec {nanosec} out of range')
+        return sec * NS_PER_S + nanosec
+
+    def string(self) -> str:
+        n = self.u32()
+        if n == 0:
+            raise WireError(f'{self.what}: string without its terminating NUL')
+        start = self._take(n, 1)
+        raw = bytes(self.data[start:start + n])
+        if raw[-1] != 0:
+            raise WireError(f'{self.what}: string not NUL-terminated')
+        try:
+            return raw[:-1].decode('utf-8')
+        except UnicodeDecodeError:
+            raise WireError(f'{self.what}: string is not UTF-8') from None
+
+    def strings(self) -> list[str]:
+        return [self.string() for _ in range(self.count())]
+
+    def doubles(self, n: int | None = None) -> tuple:
+        n = self.count() if n is None else n
+        if n == 0:
+            return ()
+        return struct.unpack_from(f'{self.order}{n}d', self.data, self._take(8 * n, 8))
+
+
+def _learn(cache: dict, data, layout_of) -> None:
+    """Remember the layout of a little-endian message just read the slow way, by its size."""
+    if data[1] == 1:
+        if len(cache) >= LAYOUT_CACHE:
+            cache.pop(next(iter(cache)))
+        cache[len(data)] = layout_of()
+
+
+def read_stamp(data) -> int:
+    """Stamp (ns) of a message whose first field is a Time: a Header or rosgraph_msgs/Clock."""
+    return _Reader(data, 'stamp').stamp()
+
+
+def read_clock(data) -> int:
+    return read_stamp(data)
+
+
+_JOINT_STATES: dict = {}
+
+
+def read_joint_state(data):
+    """(stamp ns, names, position (n,), velocity (n,) or empty, effort) of a sensor_msgs/JointState."""
+    data = bytes(data)
+    lay = _JOINT_STATES.get(len(data))
+    if lay is not None:
+        got = lay.unpack(data)
+        if got is not None:
+            return (read_stamp(data), list(lay.names), np.array(got[0], dtype=float),
+                    np.array(got[1], dtype=float), np.array(got[2], dtype=float))
+    r = _Reader(data, 'sensor_msgs/JointState')
+    stamp = r.stamp()
+    frame = r.string()
+    names = r.strings()
+    pos, vel, eff = r.doubles(), r.doubles(), r.doubles()
+    _learn(_JOINT_STATES, data, lambda: _joint_state_layout(frame, tuple(names), (len(pos), len(vel), len(eff))))
+    return stamp, names, np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eff, dtype=float)
+
+
+def read_pose_stamped(data):
+    """(stamp ns, frame_id, position (3,), quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
+    r = _Reader(bytes(data), 'geometry_msgs/PoseStamped')
+    stamp = r.stamp()
+    frame = r.string()
+    values = np.array(r.doubles(7), dtype=float)
+    return stamp, frame, values[:3], values[3:]
+
+
+_TRAJECTORIES: dict = {}
+
+
+def read_trajectory(data):
+    """(stamp ns, joint names, times ns (m,) int64, position (m,n), velocity, accel) of a
+    trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
+    data = bytes(data)
+    lay = _TRAJECTORIES.get(len(data))
+    got = None if lay is None else lay.unpack(data)
+    if got is not None:
+        stamp, names = read_stamp(data), list(lay.names)
+        rows = {'p': got[0::5], 'v': got[1::5], 'a': got[2::5]}
+        times = got[4::5]
+    else:
+        r = _Reader(data, 'trajectory_msgs/JointTrajectory')
+        stamp = r.stamp()
+        frame = r.string()
+        names = r.strings()
+        rows = {'p': [], 'v': [], 'a': []}
+        times, effort = [], 0
+        for _ in range(r.count()):
+            for key in 'pva':
+                rows[key].append(r.doubles())
+            effort += len(r.doubles())
+            times.append(r.stamp())
+        n_ = len(names)
+        # The fast layout holds when every point has the same shape: positions of every joint,
+        # velocities and accelerations all present or all absent, no effort.
+        shapes = {key: {len(v) for v in rows[key]} for key in 'pva'}
+        if times and not effort and shapes['p'] == {n_} and all(shapes[k] in ({0}, {n_}) for k in 'va'):
+            has = (shapes['v'] == {n_} and n_ > 0, shapes['a'] == {n_} and n_ > 0)
+            _learn(_TRAJECTORIES, data, lambda: _trajectory_layout(frame, tuple(names), len(times), has))
+    n, m = len(names), len(times)
+
+    def stack(key):
+        got_rows = rows[key]
+        if m == 0 or any(len(v) != n for v in got_rows):
+            return np.empty((0, n))
+        return np.array(got_rows, dtype=float).reshape(m, n)
+
+    return stamp, names, np.array(times, dtype=np.int64), stack('p'), stack('v'), stack('a')

@@ -1,0 +1,165 @@
+"""hexa_ros.wire against rclpy's own serializer: the bytes we write deserialize (rmw's
+typesupport) into the same message, the bytes rmw writes decode into the same numbers, and
+arbitrary bytes only ever raise WireError."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from numpy.testing import assert_array_equal
+from rclpy.serialization import deserialize_message, serialize_message
+from geometry_msgs.msg import PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from hexa_ros import conversions, wire
+
+names = st.lists(st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'), max_size=9),
+                 max_size=7)
+doubles = st.floats(allow_nan=False, width=64)
+stamps = st.integers(min_value=0, max_value=(2**31 - 1) * 10**9 + 10**9 - 1)
+frames = st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'), max_size=12)
+
+
+def bits(a):
+    return np.asarray(a, dtype=float).tobytes()
+
+
+@settings(max_examples=150, deadline=None)
+@given(stamp=stamps, frame=frames, names=names, data=st.data())
+def test_joint_state_both_ways(stamp, frame, names, data):
+    n = len(names)
+    pos = data.draw(st.lists(doubles, min_size=n, max_size=n))
+    vel = data.draw(st.one_of(st.just([]), st.lists(doubles, min_size=n, max_size=n)))
+    eff = data.draw(st.one_of(st.just([]), st.lists(doubles, min_size=n, max_size=n)))
+    ours = wire.joint_state(stamp, names, pos, vel, eff, frame_id=frame)
+    msg = deserialize_message(ours, JointState)
+    assert conversions.time_ns(msg.header.stamp) == stamp and msg.header.frame_id == frame
+    assert list(msg.name) == names
+    for got, want in ((msg.position, pos), (msg.velocity, vel), (msg.effort, eff)):
+        assert bits(got) == bits(want)
+    theirs = serialize_message(msg)
+    for data in (theirs, theirs, ours, ours):       # first read learns the layout, the second uses it
+        s, nm, p, v, e = wire.read_joint_state(data)
+        assert s == stamp and nm == names
+        assert bits(p) == bits(pos) and bits(v) == bits(vel) and bits(e) == bits(eff)
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamp=stamps, frame=frames, xyz=st.lists(doubles, min_size=7, max_size=7))
+def test_pose_stamped_both_ways(stamp, frame, xyz):
+    ours = wire.pose_stamped(stamp, xyz[:3], xyz[3:], frame)
+    msg = deserialize_message(ours, PoseStamped)
+    s, p, q = conversions.pose_arrays(msg)
+    assert s == stamp and msg.header.frame_id == frame
+    assert bits(p) == bits(xyz[:3]) and bits(q) == bits(xyz[3:])
+    s2, f2, p2, q2 = wire.read_pose_stamped(serialize_message(msg))
+    assert (s2, f2) == (stamp, frame) and bits(p2) == bits(xyz[:3]) and bits(q2) == bits(xyz[3:])
+
+
+@settings(max_examples=80, deadline=None)
+@given(stamp=stamps, names=names.filter(len), m=st.integers(0, 12), rates=st.sampled_from(['pva', 'pv', 'p']),
+       seed=st.integers(0, 2**32 - 1))
+def test_trajectory_both_ways(stamp, names, m, rates, seed):
+    rng = np.random.default_rng(seed)
+    n = len(names)
+    pos = rng.normal(size=(m, n)) * 1e3
+    vel = rng.normal(size=(m, n)) if 'v' in rates else None
+    acc = rng.normal(size=(m, n)) if 'a' in rates else None
+    times = np.sort(rng.integers(0, 10**12, size=m))
+    ours = wire.trajectory(stamp, names, times, pos, vel, acc)
+    msg = deserialize_message(ours, JointTrajectory)
+    s, t, p, v, a = conversions.trajectory_arrays(msg)
+    assert s == stamp and list(msg.joint_names) == names
+    assert_array_equal(t, times)
+    assert bits(p) == bits(pos.reshape(-1, n) if m else np.empty((0, n)))
+    for got, want in ((v, vel), (a, acc)):
+        assert bits(got) == bits(np.empty((0, n)) if want is None or m == 0 else want)
+    for data in (serialize_message(msg), ours, ours):
+        s2, n2, t2, p2, v2, a2 = wire.read_trajectory(data)
+        assert s2 == stamp and n2 == names
+        assert_array_equal(t2, times)
+        for ours_, theirs in ((p2, p), (v2, v), (a2, a)):
+            assert ours_.shape == theirs.shape and bits(ours_) == bits(theirs)
+
+
+def test_a_learned_layout_never_misreads_another_message_of_the_same_size():
+    a = wire.joint_state(1, ['ab'], [1.0], [2.0])
+    b = wire.joint_state(2, ['a', 'b'], [], [])             # other names, other counts
+    c = wire.joint_state(3, ['xy'], [5.0], [6.0])           # same size as a, other name bytes
+    d = wire.joint_state(4, ['ab'], [7.0, 8.0], [])         # same name, other counts
+    for data, want in ((a, (1, ['ab'], [1.0], [2.0])), (a, (1, ['ab'], [1.0], [2.0])),
+                       (c, (3, ['xy'], [5.0], [6.0])), (d, (4, ['ab'], [7.0, 8.0], [])),
+                       (b, (2, ['a', 'b'], [], [])), (a, (1, ['ab'], [1.0], [2.0]))):
+        s, names, p, v, _ = wire.read_joint_state(data)
+        assert (s, names, p.tolist(), v.tolist()) == want
+    t1 = wire.trajectory(0, ['leg_1'], [0, 1], [[1.0], [2.0]], [[3.0], [4.0]])
+    t2 = wire.trajectory(0, ['leg_1'], [0, 1, 2, 3], [[1.0], [2.0], [3.0], [4.0]])
+    for data, pos, vel in ((t1, [1, 2], [3, 4]), (t2, [1, 2, 3, 4], None), (t1, [1, 2], [3, 4])):
+        _, _, _, p, v, _ = wire.read_trajectory(data)
+        assert p[:, 0].tolist() == pos and (v.shape == (0, 1) if vel is None else v[:, 0].tolist() == vel)
+
+
+def test_clock_both_ways():
+    ns = 1_234_000_000_567
+    msg = deserialize_message(wire.clock(ns), Clock)
+    assert conversions.time_ns(msg.clock) == ns
+    assert wire.read_clock(serialize_message(msg)) == ns
+
+
+def test_big_endian_is_read_too():
+    body = (np.array([7, 9], dtype='>i4').tobytes()[:4] + np.array([9], dtype='>u4').tobytes())
+    assert wire.read_stamp(b'\x00\x00\x00\x00' + body) == 7 * 10**9 + 9
+
+
+@pytest.mark.parametrize('reader', [wire.read_joint_state, wire.read_pose_stamped, wire.read_trajectory,
+                                    wire.read_clock])
+def test_truncations_of_a_valid_message_raise_wire_error(reader):
+    if reader is wire.read_pose_stamped:
+        full = wire.pose_stamped(5, [1, 2, 3], [0, 0, 0, 1], 'hexa_base')
+    elif reader is wire.read_trajectory:
+        full = wire.trajectory(5, ['leg_1'], [0, 1000], [[1.0], [2.0]], [[3.0], [4.0]])
+    elif reader is wire.read_clock:
+        full = wire.clock(5)
+    else:
+        full = wire.joint_state(5, conversions.LEG_NAMES, range(6), range(6))
+    reader(full)
+    for cut in range(len(full)):
+        with pytest.raises(wire.WireError):
+            reader(full[:cut])
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.binary(max_size=200))
+def test_arbitrary_bytes_only_raise_wire_error(data):
+    for reader in (wire.read_joint_state, wire.read_pose_stamped, wire.read_trajectory, wire.read_clock):
+        try:
+            reader(data)
+        except wire.WireError as exc:
+            assert '\n' not in str(exc)
+
+
+def test_wire_encoders_are_faster_than_message_objects():
+    # The reason this module exists; a loose bound that still fails if it regresses to objects.
+    import time
+    pos = np.arange(6.0)
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        serialize_message(conversions.joint_state(10**9, conversions.LEG_NAMES, pos, pos))
+    objects = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        wire.joint_state(10**9, conversions.LEG_NAMES, pos, pos)
+    raw = time.perf_counter() - t0
+    assert raw < objects / 2, (raw, objects)
+    data = wire.joint_state(10**9, conversions.LEG_NAMES, pos, pos)
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        deserialize_message(data, JointState)
+    objects = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        wire.read_joint_state(data)
+    assert time.perf_counter() - t0 < objects / 2
+    assert math.isfinite(objects)

@@ -1,0 +1,331 @@
+"""Reports of the studies: Markdown with PNG figures, and the same verdicts as plain text.
+
+The paper study's report (write_paper_report) holds its settings, the surface-finish verdict
+of every case, the HSM / UHSM feasibility per path and order, the four tables in the paper's
+Table-2 columns and the figures (hexa_eval.study's docstring defines all of them). Figures are
+independent jobs (FigureJob) so an Engine can draw them in parallel; each is drawn on a
+matplotlib Figure with the Agg canvas, as hexa_eval.plots does, with no global state.
+
+The other studies (Monte Carlo, feasibility map, error budget) get a figure and a Markdown
+page each from the functions at the end.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from hexa_eval.report import HEADERS, VALUE_COLUMNS, aggregate, format_um, row_cells, to_markdown
+from hexa_eval.study import (CYCLES_MS, FEED_GROUP_T_P_MS, HSM_FEED_M_MIN, HSM_MIN_FEED_M_MIN, TASK_LABELS,
+                             UHSM_FEED_M_MIN, Case, PaperStudy, TableSpec, order_label, path_figure_cases,
+                             study_cases)
+
+DPI = 100
+FIGURES_DIR = 'figures'
+REPORT_NAME = 'report.md'
+STUDY_JSON = 'study.json'
+YES, NO, UNKNOWN = 'yes', 'no', 'n/a'
+
+
+@dataclass
+class FigureJob:
+    """One PNG to draw: 'time' (‖δ‖ and ε_z against time, series label -> (t, dev, ez)) or
+    'path' (XY path with the transverse error exaggerated)."""
+
+    kind: str
+    path: str
+    title: str
+    series: dict = field(default_factory=dict)
+    tolerance_um: float | None = None
+    sim_mm: Any = None
+    eps_vec_um: Any = None
+
+
+def render(job: FigureJob) -> str:
+    """Draw one FigureJob; returns its path. Module-level so worker processes can run it."""
+    from hexa_eval.plots import plot_errors_vs_time, plot_path_exaggerated
+    if job.kind == 'time':
+        plot_errors_vs_time(None, job.series, job.path, title=job.title, tolerance_um=job.tolerance_um, dpi=DPI)
+    elif job.kind == 'path':
+        nominal = np.asarray(job.sim_mm) - np.asarray(job.eps_vec_um) / 1000.0   # P_th at the ticks
+        plot_path_exaggerated(nominal, job.sim_mm, job.eps_vec_um, job.path, title=job.title, dpi=DPI)
+    else:
+        raise ValueError(f'unknown figure kind {job.kind!r}')
+    return job.path
+
+
+def _slug(case_or_task: str) -> str:
+    return TASK_LABELS.get(case_or_task, Path(case_or_task).stem)
+
+
+def paper_figure_jobs(study: PaperStudy, folder) -> list[FigureJob]:
+    """The study's figures: one per path, order and group, and the Fig. 21 path per path."""
+    folder = Path(folder)
+    jobs = []
+    for g in study.groups():
+        series = {}
+        for c in g.cases:
+            r = study.results.get(c)
+            if r is not None and r.curves is not None:
+                series[g.curve_label(c)] = (r.curves['t_s'], r.curves['dev_um'], r.curves['ez_um'])
+        if series:
+            name = f'{_slug(g.task)}-order{order_label(g.order)}-{g.kind}.png'
+            jobs.append(FigureJob('time', str(folder / name), g.title, series, tolerance_um=study.tolerance_um))
+    for c in path_figure_cases(study.orders, study.tasks):
+        r = study.results.get(c)
+        if r is not None and r.curves is not None and 'position_mm' in r.curves:
+            jobs.append(FigureJob('path', str(folder / f'{_slug(c.task)}-order{order_label(c.order)}-path.png'),
+                                  f'{_slug(c.task)}, order {order_label(c.order)}', sim_mm=r.curves['position_mm'], eps_vec_um=r.curves['eps_vec_um']))
+    return jobs
+
+
+def draw(jobs: Sequence[FigureJob], engine=None) -> list[Path]:
+    """Every job, in parallel on engine when given; paths in job order."""
+    if engine is None:
+        return [Path(render(j)) for j in jobs]
+    out: list = [None] * len(jobs)
+    for i, p in engine.imap_calls(render, list(jobs)):
+        out[i] = Path(p)
+    return out
+
+
+# -- verdicts and tables ------------------------------------------------------------------------
+def _yes_no(v: bool | None) -> str:
+    return UNKNOWN if v is None else (YES if v else NO)
+
+
+def _finish_cell(study: PaperStudy, case: Case) -> str:
+    r = study.results.get(case)
+    f = r.finish_um() if r is not None else None
+    if f is None:
+        return 'failed' if r is not None else UNKNOWN
+    med, worst = f
+    return format_um(med) if len(study.seeds) == 1 else f'{format_um(med)} (worst {format_um(worst)})'
+
+
+def feasibility_rows(study: PaperStudy) -> list[list[str]]:
+    """Per path and order: finish at 30 m/min for each T_p, HSM verdicts, finish and UHSM at 60."""
+    rows = []
+    for f in study.feasibility():
+        cells = [TASK_LABELS.get(f.task, f.task), order_label(f.order)]
+        cells += [f'{_finish_cell(study, Case(f.task, f.order, tp, HSM_FEED_M_MIN))} {_yes_no(f.hsm[tp])}'
+                  for tp in CYCLES_MS]
+        cells.append(f'{_finish_cell(study, Case(f.task, f.order, FEED_GROUP_T_P_MS, UHSM_FEED_M_MIN))} '
+                     f'{_yes_no(f.uhsm)}')
+        rows.append(cells)
+    return rows
+
+
+def feasibility_headers(study: PaperStudy) -> list[str]:
+    return (['path', 'order'] + [f'HSM {HSM_FEED_M_MIN:g} m/min, T_p {tp:g} ms' for tp in CYCLES_MS]
+            + [f'UHSM {UHSM_FEED_M_MIN:g} m/min, T_p {FEED_GROUP_T_P_MS:g} ms'])
+
+
+def feasibility_text(study: PaperStudy) -> str:
+    """The feasibility table as aligned plain text (finish in µm, then the verdict)."""
+    headers = feasibility_headers(study)
+    rows = feasibility_rows(study)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    line = lambda cells: '  '.join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+    out = [f'surface finish (µm, max − min of ε_z on the cut) within {study.tolerance_um:g} µm?',
+           line(headers), line(['-' * w for w in widths])]
+    out += [line(r) for r in rows]
+    return '\n'.join(out) + '\n'
+
+
+def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ['| ' + ' | '.join(headers) + ' |', '|' + '|'.join([':---'] * 2 + ['---:'] * (len(headers) - 2)) + '|']
+    lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
+    return '\n'.join(lines) + '\n'
+
+
+def table_markdown(study: PaperStudy, spec: TableSpec) -> str:
+    """One study table in Markdown: single values, or `median [min, max]` over the seeds."""
+    done = [c for c in spec.cases if c in study.results and study.results[c].ok]
+    if len(study.seeds) == 1:
+        text = to_markdown([(c.params, study.results[c].summaries[0]) for c in done]) if done else ''
+    else:
+        rows = []
+        for c in done:
+            sums = study.results[c].summaries
+            agg = aggregate(sums)
+            cells = row_cells(c.params, sums[0])[:3]
+            cells += [f'{format_um(agg[f][0])} [{format_um(agg[f][1])}, {format_um(agg[f][2])}]'
+                      for f, _ in VALUE_COLUMNS]
+            rows.append(cells)
+        text = _md_table(HEADERS, rows) + f'\nmedian [min, max] over {len(study.seeds)} seeds, µm\n'
+    failed = [c for c in spec.cases if c in study.results and not study.results[c].ok]
+    text += ''.join(f'\n- failed: {c.label}: {study.results[c].errors[0]}' for c in failed)
+    return text + ('\n' if failed else '')
+
+
+def case_rows(study: PaperStudy) -> list[list[str]]:
+    """Every case: path, order, T_p, F_r, finish, verdict; sorted by path, order, T_p, F_r."""
+    cases = sorted((c for c in study_cases(study.orders, study.tasks) if c in study.results),
+                   key=lambda c: (study.tasks.index(c.task), study.orders.index(c.order), c.T_p_ms, c.feed_m_min))
+    return [[TASK_LABELS.get(c.task, c.task), order_label(c.order), f'{c.T_p_ms:g}', f'{c.feed_m_min:g}',
+             _finish_cell(study, c), _yes_no(study.within(c))] for c in cases]
+
+
+def write_paper_report(study: PaperStudy, folder, *, engine=None, figures: bool = True) -> Path:
+    """report.md, study.json and figures/*.png in folder; returns the report's path."""
+    folder = Path(folder)
+    (folder / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+    drawn = draw(paper_figure_jobs(study, folder / FIGURES_DIR), engine) if figures else []
+    (folder / STUDY_JSON).write_text(json.dumps(study.to_dict(), indent=2, allow_nan=False) + '\n')
+    b = study.base
+    errors = ', '.join(b.errors.enabled()) or 'off (kinematics, time and interpolation only)'
+    seeds = ', '.join(map(str, study.seeds))
+    md = [
+        "# The paper's study (§6.2)", '',
+        f'Machine {b.machine}; T_s {b.T_s_s * 1e3:g} ms; servo {b.servo}; error sources: {errors}; '
+        f'seed(s) {seeds}; tolerance {study.tolerance_um:g} µm; '
+        f'{"ROS graph, lock-step" if study.graph else "in-process runner"} ({study.engine}); '
+        f'{study.wall_s:.1f} s.', '',
+        'Surface finish: max − min of the vertical error ε_z on the cut (§6.2). A case is within tolerance '
+        'when its finish is at most the tolerance for every seed. HSM means feedrates of '
+        f'{HSM_MIN_FEED_M_MIN:g} m/min and more, judged at the paper\'s HSM feedrate {HSM_FEED_M_MIN:g} m/min; '
+        f'UHSM at {UHSM_FEED_M_MIN:g} m/min (studied at T_p {FEED_GROUP_T_P_MS:g} ms only).', '',
+        '## Feasibility', '',
+        'Finish in µm, then whether it is within tolerance.', '',
+        _md_table(feasibility_headers(study), feasibility_rows(study)),
+        '## Every case', '',
+        _md_table(['path', 'order', 'T_p (ms)', 'F_r (m/min)', 'finish (µm)', f'within {study.tolerance_um:g} µm'],
+                  case_rows(study)),
+        '## Tables', '',
+        'In the columns of the paper\'s Table 2, µm. One table per path and group '
+        '(hexa_eval.study defines the grouping).', '']
+    for spec in study.tables():
+        md += [f'### {spec.title}', '', table_markdown(study, spec)]
+    if drawn:
+        md += ['## Figures', '']
+        md += [f'![{p.stem}]({FIGURES_DIR}/{p.name})\n' for p in drawn]
+    if study.notes:
+        md += ['## Notes', ''] + [f'- {n}' for n in study.notes] + ['']
+    path = folder / REPORT_NAME
+    path.write_text('\n'.join(md))
+    return path
+
+
+# -- the other studies ----------------------------------------------------------------------------
+def _save(fig: Figure, path) -> Path:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    fig.savefig(out, dpi=DPI, format='png')
+    return out
+
+
+def montecarlo_figure(mc, path) -> Path:
+    """Histogram of the metric over the draws, and its running median / 95th percentile / max."""
+    fig = Figure(figsize=(10.0, 4.5), layout='constrained')
+    ax_h, ax_r = fig.subplots(1, 2)
+    x = mc.values[np.isfinite(mc.values)]
+    ax_h.hist(x, bins=max(5, min(50, int(math.sqrt(max(1, x.size))))), color='tab:blue')
+    ax_h.set_xlabel(f'{mc.metric} (µm)')
+    ax_h.set_ylabel('draws')
+    if mc.tolerance_um is not None:
+        ax_h.axvline(mc.tolerance_um, color='k', ls='--', lw=0.8, label=f'tolerance {mc.tolerance_um:g} µm')
+        ax_h.legend(fontsize='small')
+    n = np.arange(1, x.size + 1)
+    for name in ('median', 'p95', 'max'):
+        ax_r.plot(n, mc.running(name), lw=0.9, label=name)
+    ax_r.set_xlabel('draws')
+    ax_r.set_ylabel(f'{mc.metric} (µm)')
+    ax_r.legend(fontsize='small')
+    for ax in (ax_h, ax_r):
+        ax.grid(True, lw=0.3)
+    fig.suptitle(f'Monte Carlo: {mc.label}, {x.size} draws')
+    return _save(fig, path)
+
+
+def montecarlo_markdown(mc, figure: str | None = None) -> str:
+    st = mc.stats()
+    lines = [f'# Monte Carlo: {mc.label}', '', f'{mc.n_ok} draws (seeds {mc.seeds[0]}..{mc.seeds[-1]}), '
+             f'{len(mc.failed)} failed; metric {mc.metric} (µm).', '',
+             '| statistic | value (µm) | settles after (draws) |', '|:---|---:|---:|']
+    for name in ('median', 'p95', 'max', 'mean'):
+        settle = mc.settled_at(name) if name != 'max' else None
+        lines.append(f'| {name} | {format_um(st[name])} | {settle if settle is not None else "n/a"} |')
+    lines += ['', f'A statistic settles after n draws when, from n draws on, its running value stays within '
+              f'±{mc.settle_rel * 100:g} % of its value over all draws (the max never settles by definition).']
+    if mc.tolerance_um is not None:
+        lines += ['', f'Draws within {mc.tolerance_um:g} µm: {mc.share_within() * 100:.1f} %.']
+    if figure:
+        lines += ['', f'![monte carlo]({figure})']
+    return '\n'.join(lines) + '\n'
+
+
+def feasibility_figure(fmap, path) -> Path:
+    """Highest feasible feedrate against T_p, one line per order; HSM and UHSM marked."""
+    fig = Figure(figsize=(7.5, 5.0), layout='constrained')
+    ax = fig.subplots()
+    tps = list(fmap.cycles_ms)
+    lo, hi = fmap.feed_range
+    for order in fmap.orders:
+        y = [fmap.cell(order, tp).max_feed_m_min for tp in tps]
+        shown = [np.nan if v is None else v for v in y]
+        ax.plot(tps, shown, marker='o', label=f'order {order_label(order)}')
+        for tp, c in zip(tps, (fmap.cell(order, tp) for tp in tps)):
+            if c.status == 'above':
+                ax.annotate('≥', (tp, hi), textcoords='offset points', xytext=(4, 4), fontsize='small')
+    ax.axhline(HSM_MIN_FEED_M_MIN, color='0.3', ls='--', lw=0.8, label=f'HSM from {HSM_MIN_FEED_M_MIN:g} m/min')
+    ax.axhline(UHSM_FEED_M_MIN, color='0.3', ls=':', lw=0.8, label=f'UHSM {UHSM_FEED_M_MIN:g} m/min')
+    ax.set_xlabel('T_p (ms)')
+    ax.set_ylabel(f'highest F_r with {fmap.metric} ≤ {fmap.tolerance_um:g} µm (m/min)')
+    ax.set_ylim(0, hi * 1.08)
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize='small')
+    ax.set_title(f'Feasibility map: {fmap.label}')
+    return _save(fig, path)
+
+
+def feasibility_markdown(fmap, figure: str | None = None) -> str:
+    headers = ['order'] + [f'T_p {tp:g} ms' for tp in fmap.cycles_ms]
+    rows = [[order_label(o)] + [fmap.cell(o, tp).text() for tp in fmap.cycles_ms] for o in fmap.orders]
+    lo, hi = fmap.feed_range
+    lines = [f'# Feasibility map: {fmap.label}', '',
+             f'Highest feedrate (m/min) at which {fmap.metric} stays within {fmap.tolerance_um:g} µm, by '
+             f'bisection on [{lo:g}, {hi:g}] m/min to {fmap.resolution_m_min:g} m/min; "≥ {hi:g}" when even the '
+             f'top of the range is within, "none" when even {lo:g} m/min is not. HSM from '
+             f'{HSM_MIN_FEED_M_MIN:g} m/min, UHSM {UHSM_FEED_M_MIN:g} m/min.', '', _md_table(headers, rows)]
+    if figure:
+        lines += [f'![feasibility map]({figure})']
+    return '\n'.join(lines) + '\n'
+
+
+def budget_figure(budget, path) -> Path:
+    fig = Figure(figsize=(7.5, 4.5), layout='constrained')
+    ax = fig.subplots()
+    names = [r.source for r in budget.rows]
+    ax.barh(names, [r.finish_um for r in budget.rows], color='tab:blue')
+    ax.axvline(budget.all_on_um, color='tab:red', lw=1.0, label=f'all together {budget.all_on_um:.3f} µm')
+    ax.axvline(budget.all_off_um, color='0.3', ls='--', lw=0.8, label=f'none (kinematics) {budget.all_off_um:.3f} µm')
+    ax.invert_yaxis()
+    ax.set_xlabel(f'{budget.metric} with the source alone (µm)')
+    ax.grid(True, axis='x', lw=0.3)
+    ax.legend(fontsize='small')
+    ax.set_title(f'Error budget: {budget.label}')
+    return _save(fig, path)
+
+
+def budget_markdown(budget, figure: str | None = None) -> str:
+    rows = [[r.source, ', '.join(r.fields), format_um(r.finish_um), format_um(r.excess_um), f'{r.share * 100:.1f} %']
+            for r in budget.rows]
+    lines = [f'# Error budget: {budget.label}', '',
+             f'{budget.metric} (µm) with each error source of §4.9 alone at its magnitude, with none and with all '
+             f'({len(budget.seeds)} seed(s), median). Excess: above the kinematic floor (none). Share: the '
+             'excess over the sum of the excesses.', '',
+             _md_table(['source', 'magnitudes', 'alone (µm)', 'excess (µm)', 'share'], rows),
+             f'None (kinematics only): {format_um(budget.all_off_um)} µm; all together: {format_um(budget.all_on_um)} µm; '
+             f'sum of the excesses plus the floor: {format_um(budget.all_off_um + budget.excess_sum_um)} µm '
+             '(sources do not add: the finish is a max − min).']
+    if figure:
+        lines += ['', f'![error budget]({figure})']
+    return '\n'.join(lines) + '\n'

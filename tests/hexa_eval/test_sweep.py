@@ -398,3 +398,12 @@ def test_a_sweep_through_a_dask_scheduler_returns_the_local_rows(tmp_path, line_
 def test_an_unreachable_scheduler_is_one_line():
     with pytest.raises(SweepError, match=r'^--scheduler tcp://127.0.0.1:9: cannot connect'):
         Engine(scheduler='tcp://127.0.0.1:9', connect_timeout_s=1.0)
+
+
+EXAMPLES = Path(__file__).resolve().parents[2] / 'examples' / 'sweeps'
+
+
+@pytest.mark.parametrize('path', sorted(EXAMPLES.glob('*.yaml')), ids=lambda p: p.name)
+def test_the_example_sweeps_load(path):
+    spec = load_spec(path)
+    assert spec.name == path.stem and len(spec.runs()) == spec.n_combinations > 1

@@ -1,0 +1,48 @@
+"""Monte Carlo of the paper's arc (order 3, T_p 10 ms, 30 m/min, every error source on) on 2
+worker processes (issue 6: 1,000 draws under 2 minutes).
+
+Every draw is a new seed, hence a new true machine and new first-tick leg lengths: the plant
+solves the exact FKP (msolve, ~1 s) at the first tick of every draw, and that solve, not the
+~0.1 s of simulation, sets the cost. `--draws N` (default 1000) picks the size; the JSON gives
+the measured time and the time per draw, and projects the measured rate to 1,000 draws.
+"""
+import argparse
+import json
+import os
+import platform
+import time
+
+TARGET_S_1000 = 120.0
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--draws', type=int, default=1000)
+    parser.add_argument('--workers', type=int, default=2)
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    from hexa_eval.montecarlo import monte_carlo
+    from hexa_eval.runner import SimConfig
+    from hexa_eval.sweep import Engine
+    config = SimConfig(task='paper-arc', order=3, T_p_s=0.010, feed_m_min=30.0)
+    load = os.getloadavg()[0]
+    with Engine(workers=args.workers) as engine:
+        t1 = time.perf_counter()
+        mc = monte_carlo(config, args.draws, engine=engine)
+        run_s = time.perf_counter() - t1
+    total_s = time.perf_counter() - t0
+    st = mc.stats()
+    per_draw = run_s / args.draws
+    print(json.dumps({
+        'benchmark': f'monte carlo, paper-arc order 3, T_p 10 ms, 30 m/min, all errors on, {args.workers} workers',
+        'python': platform.python_version(), 'cpu_count': os.cpu_count(), 'load_avg_1min_before': round(load, 2),
+        'draws': args.draws, 'ok': mc.n_ok, 'wall_s': round(total_s, 2), 'wall_s_draws_only': round(run_s, 2),
+        's_per_draw': round(per_draw, 4), 'projected_wall_s_1000_draws': round(per_draw * 1000, 1),
+        'target_s_1000_draws': TARGET_S_1000, 'within_target': per_draw * 1000 < TARGET_S_1000,
+        'finish_um': {k: round(st[k], 4) for k in ('median', 'p95', 'max')},
+        'settled_at': {k: mc.settled_at(k) for k in ('median', 'p95')},
+    }))
+
+
+if __name__ == '__main__':
+    main()

@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 from hexa_cnc.follower import samples_per_interval
 from hexa_cnc.servo import IdealServo, PidServo
 from hexa_ros import conversions, qos, topics, wire
-from hexa_ros.lockstep import TickGrid, TickLoop
+from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, align_timer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -59,6 +59,7 @@ class Servo(Node):
         self.started = not self.realtime
         self.ended = False
         self.last_tick = -1     # realtime: the last tick commanded
+        self.aligned = False    # realtime: timer phase set (align_timer)
         control = qos.control(p['mode'], p['T_s_s'])
         self._pub = self.create_publisher(JointState, topics.axis_command(self.axis), control)
         self.create_subscription(JointTrajectory, topics.axis_setpoint(self.axis), self._on_block,
@@ -120,7 +121,13 @@ class Servo(Node):
             self.started = True
 
     def _on_realtime_timer(self) -> None:
-        if not self.started or self.ended or not self.measured:
+        if not self.started or self.ended:
+            return
+        if not self.aligned:
+            align_timer(self._timer, self.grid.t0_ns, self.grid.T_s_ns, SERVO_PHASE)
+            self.aligned = True
+            return
+        if not self.measured:
             return
         k = self.grid.ticks_reached(time.time_ns())
         if k <= self.last_tick or k < 0:

@@ -109,6 +109,13 @@ class RunResult(SimResult):
     deadline_missed: int = 0
     plant_skipped: int = 0
     ticks_planned: int = 0
+    reported_following_error_um: list | None = None   # the evaluator's, when no bag holds the ticks
+
+    @property
+    def following_error_max_um(self) -> np.ndarray:
+        if self.reported_following_error_um is not None:
+            return np.asarray(self.reported_following_error_um, dtype=float)
+        return super().following_error_max_um
 
     @property
     def missed_cycles_total(self) -> int:
@@ -153,6 +160,7 @@ class TickStreams:
         self.measured: dict[int, np.ndarray] = {}
         self.command: dict[int, dict[int, tuple]] = defaultdict(dict)   # axis -> stamp -> (pos, vel)
         self.setpoint: dict[int, dict[int, float]] = defaultdict(dict)  # axis -> stamp -> pos
+        self.blocks: dict[int, int] = defaultdict(int)                  # axis -> blocks received
         self.duplicates: list[str] = []
 
     def _put(self, table: dict, stamp: int, value, what: str) -> None:
@@ -180,6 +188,7 @@ class TickStreams:
         elif topic.startswith('/hexa/axis_') and topic.endswith('/setpoint'):
             start, _, times, pos, _, _ = wire.read_trajectory(data)
             table = self.setpoint[_axis(topic)]
+            self.blocks[_axis(topic)] += 1
             for u in range(pos.shape[0]):
                 self._put(table, start + int(times[u]), float(pos[u, 0]), topic)
         else:

@@ -1,7 +1,8 @@
 """evaluator: the paper's §4 metrics, live and at the end.
 
-It reads the two streams the metrics need, /hexa/tool_pose and /hexa/true_joint_states,
-raw with reliable keep-all QoS (it is not in the lock-step barrier), decoded by
+It reads the streams the metrics need, /hexa/tool_pose and /hexa/true_joint_states, and
+those of the servos' following error, /hexa/joint_states and the set-point blocks, raw with
+reliable keep-all QoS (it is not in the lock-step barrier), decoded by
 hexa_ros.wire as `hexa analyze` decodes a bag. Every DIAG_PERIOD_S it evaluates the ticks
 completed since the last report and publishes /hexa/diagnostics; when the plant reports
 'done' and every tick it stepped has arrived it evaluates the whole run with
@@ -21,6 +22,7 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
 
 from hexa_eval.bag import BagError, RunResult, TickStreams, task_feed_m_min
 from hexa_eval.metrics import MetricsError
@@ -93,7 +95,10 @@ class Evaluator(Node):
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self._pub_config.publish(String(data=json.dumps(self.config.to_dict())))
-        for msg_type, name in ((PoseStamped, topics.TOOL_POSE), (JointState, topics.TRUE_JOINT_STATES)):
+        streams = [(PoseStamped, topics.TOOL_POSE), (JointState, topics.TRUE_JOINT_STATES),
+                   (JointState, topics.JOINT_STATES)]          # + set-points: the servos' following error
+        streams += [(JointTrajectory, topics.axis_setpoint(i)) for i in topics.AXES]
+        for msg_type, name in streams:
             self.create_subscription(msg_type, name, self._collect(name), qos.OBSERVER, raw=True)
         self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -122,7 +127,9 @@ class Evaluator(Node):
         st = self.status
         if self.summary is not None or st is None or st.get('state') != 'done':
             return
-        if len(self.streams.pose) < st['n_ticks'] or len(self.streams.sampled) < st['n_ticks']:
+        n, blocks = st['n_ticks'], self.prep.follower.n_blocks + 1      # + the end marker
+        if (len(self.streams.pose) < n or len(self.streams.sampled) < n or len(self.streams.measured) < n + 1
+                or any(self.streams.blocks[i] < blocks for i in topics.AXES)):
             return
         try:
             ticks = self._ticks()

@@ -32,9 +32,9 @@ DRAIN_S = 60.0
 WATCH_SLICE_S = 0.05      # the launcher checks processes and status this often
 # Node start order: observers first so they match every stream from its start; the plant last.
 START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
-# Readers the plant waits for before tick 0: six servos (and the recorder) read
-# /hexa/joint_states; the evaluator (and the recorder) read /hexa/tool_pose.
-JOINT_STATE_READERS = 6
+# Readers the plant waits for before tick 0: six servos and the evaluator (and the recorder)
+# read /hexa/joint_states; the evaluator (and the recorder) read /hexa/tool_pose.
+JOINT_STATE_READERS = 7
 TOOL_POSE_READERS = 1
 
 
@@ -292,7 +292,8 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
                      missed_cycles=dict(doc.get('missed_by_servo') or {}),
                      deadline_missed=int(doc.get('deadline_missed', 0)),
                      plant_skipped=int(doc.get('plant_skipped', 0)),
-                     ticks_planned=int(summary_doc.get('ticks_planned', n)))
+                     ticks_planned=int(summary_doc.get('ticks_planned', n)),
+                     reported_following_error_um=doc.get('following_error_max_um'))
 
 
 def _init_context(domain_id: int):

@@ -12,11 +12,13 @@ the run: /hexa/status 'done'. While waiting it republishes /clock and, after wat
 without progress, reports 'stalled' naming the servos whose commands are missing.
 
 Realtime (wall clock): when every reader has matched it announces t0 (a wall time a little
-ahead) on /hexa/status; its T_s timer then steps tick (now - t0) // T_s with the latest
-command of each axis, whatever its stamp (asynchronous axes are real). It counts, per axis,
-the servo cycles for which no command ever arrived and the deadline-missed events of the
-command streams, and the ticks its own timer skipped; all go out with 'done' after the last
-tick of the set-point table.
+ahead) on /hexa/status; its T_s timer (phase PLANT_PHASE of the cycle; the servos command at
+SERVO_PHASE) then steps tick (now - t0) // T_s with the latest command of each axis, whatever
+its stamp (asynchronous axes are real). Missed cycles, per axis: ticks stepped without that
+axis' command for the tick (late or absent) plus ticks the plant's own timer skipped; also
+the command streams' deadline-missed events. All go out with 'done' after the last tick of
+the set-point table. Tool poses are solved on a worker thread, so an FKP recovery never
+stalls the T_s loop, and the rest pose is solved exactly before the start.
 
 Newton seeds come from the theoretical path on /hexa/nominal_path exactly as
 hexa_eval.runner.path_seeds builds them, so the graph and `hexa sim` give the same bits.
@@ -26,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -44,8 +47,8 @@ from hexa_plant.kinematics import quaternions_from_matrices
 from hexa_plant.plant_model import Plant
 from hexa_plant.seeds import PathSeeds, seconds_to_ns
 from hexa_ros import conversions, qos, topics, wire
-from hexa_ros.lockstep import (WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop, block_ticks,
-                               realtime_start_ns, tick_time_s)
+from hexa_ros.lockstep import (PLANT_PHASE, WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop,
+                               align_timer, block_ticks, realtime_start_ns, tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -109,10 +112,12 @@ class PlantNode(Node):
         self._pub_status = self.create_publisher(String, topics.STATUS, qos.STATUS)
         self.inbox = Inbox(list(topics.AXES))
         self.latest = {i: None for i in topics.AXES}           # realtime: (tick, value) per axis
-        self.received = {i: set() for i in topics.AXES}        # realtime: ticks each axis commanded
+        self.late = {i: 0 for i in topics.AXES}                # realtime: ticks stepped without axis i's command
         self.deadline_missed = {i: 0 for i in topics.AXES}
         self.skipped = 0                                        # realtime: ticks the plant's timer missed
         self._held = {}                                         # realtime: command each axis holds
+        self._fkp_jobs = []                                     # realtime: pose batches on the FKP thread
+        self.aligned = False                                    # realtime: timer phase set (align_timer)
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
@@ -130,7 +135,8 @@ class PlantNode(Node):
         events = None
         if self.realtime:
             def on_deadline(info, i=i):
-                self.deadline_missed[i] += int(info.total_count_change)
+                if self.started and not self.done:      # silence before tick 0 is no missed cycle
+                    self.deadline_missed[i] += int(info.total_count_change)
             events = SubscriptionEventCallbacks(deadline=on_deadline)
         return self.create_subscription(JointState, topics.axis_command(i), self._on_command(i), control,
                                         raw=True, event_callbacks=events)
@@ -157,6 +163,12 @@ class PlantNode(Node):
         self.core = Plant(self.machine, self.errors, p['seed'], p['T_s_s'], start_position_mm=start_p,
                           start_R=start_R, initial_lengths_mm=self._initial_lengths,
                           servo_mode=p['servo'], axis=self.axis_limits)
+        if self.realtime:
+            # The first pose needs the exact solver (~1 s of msolve): solve the rest pose before the
+            # start, as a machine is homed before it runs, so the run itself tracks from there.
+            # (Lock-step does not: it solves its first tick exactly, like hexa sim.)
+            self.core.locate(self._initial_lengths[None], *self._seed([0]))
+            self._fkp_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='hexa_fkp')
 
     def _gate_open(self) -> bool:
         return (self.core is not None
@@ -181,7 +193,6 @@ class PlantNode(Node):
             k = self.grid.tick(stamp)
             if self.realtime:
                 self.latest[i] = (k, value)
-                self.received[i].add(k)
                 return
             self.inbox.put(k, i, value)
             self.loop.pump()
@@ -216,16 +227,24 @@ class PlantNode(Node):
             self._locate()
 
     def _locate(self) -> None:
+        """Tool poses of the pending ticks. Realtime: on the FKP thread, in order, so a slow solve
+        (an exact recovery) never holds up the T_s loop; the core's axis and pose states are apart."""
         if not self._pending:
             return
-        ks = [k for k, _ in self._pending]
+        pending, self._pending = self._pending, []
+        if self.realtime:
+            self._fkp_jobs.append(self._fkp_worker.submit(self._publish_poses, pending))
+        else:
+            self._publish_poses(pending)
+
+    def _publish_poses(self, pending) -> None:
+        ks = [k for k, _ in pending]
         seed_p, seed_R = self._seed(ks)
-        located = self.core.locate(np.array([s for _, s in self._pending]), seed_p, seed_R)
+        located = self.core.locate(np.array([s for _, s in pending]), seed_p, seed_R)
         q = quaternions_from_matrices(located.R)
         for j, k in enumerate(ks):
             self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), located.position_mm[j], q[j],
                                                      conversions.BASE_FRAME))
-        self._pending = []
 
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
@@ -245,6 +264,10 @@ class PlantNode(Node):
     def _on_realtime_timer(self) -> None:
         if not self.started or self.done:
             return
+        if not self.aligned:
+            align_timer(self._timer, self.grid.t0_ns, self.grid.T_s_ns, PLANT_PHASE)
+            self.aligned = True
+            return
         k = self.grid.ticks_reached(time.time_ns())
         if k < 0 or k < self.n_stepped + self.skipped:
             return
@@ -259,6 +282,8 @@ class PlantNode(Node):
             got = self.latest[i]
             # an axis that has not answered yet, or ended, holds the table's start / its last command
             value = None if got is None else got[1]
+            if got is None or got[0] != k:
+                self.late[i] += 1               # this axis' command for k is not in: a missed cycle
             if value is None or value is END:
                 value = self._held.get(i, (self._initial_lengths[i - 1], 0.0))
             self._held[i] = value
@@ -268,6 +293,8 @@ class PlantNode(Node):
 
     def _finish(self) -> None:
         self._locate()
+        for job in self._fkp_jobs:          # realtime: every pose is out before 'done'
+            job.result()
         self.done = True
         if self.clock_owner is not None:
             self.clock_owner.finish()
@@ -290,9 +317,9 @@ class PlantNode(Node):
         return [f'servo_{i}' for i in self.inbox.missing(self.loop.next_tick)]
 
     def missed_cycles(self) -> dict:
-        """Realtime: per axis, servo cycles of the stepped ticks that no command was stamped for."""
-        n = self.n_stepped + self.skipped
-        return {f'servo_{i}': n - len({k for k in self.received[i] if 0 <= k < n}) for i in topics.AXES}
+        """Realtime: per axis, the servo cycles not applied on time: ticks stepped with an older
+        command of that axis (late or absent) plus the ticks the plant's own timer skipped."""
+        return {f'servo_{i}': self.late[i] + self.skipped for i in topics.AXES}
 
     def _report(self, final: bool = False) -> None:
         if not self.started and not self.done and self._gate_open():

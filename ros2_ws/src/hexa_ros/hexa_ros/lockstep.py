@@ -114,6 +114,24 @@ def realtime_start_ns(now_ns: int, block_ns: int, lead_ns: int = REALTIME_LEAD_N
     return -(-(now_ns + lead_ns) // block_ns) * block_ns
 
 
+# Realtime phases within a servo cycle: servos command early, the plant applies late, so a
+# command for tick k is in before the plant steps k (as one interrupt clock would order them).
+SERVO_PHASE = 0.2
+PLANT_PHASE = 0.6
+
+
+def align_timer(timer, t0_ns: int, period_ns: int, phase: float) -> None:
+    """Restart a wall-clock rcl timer so it fires at t0 + (k + phase) * period: sleep to the
+    instant one period before the next such firing and reset the timer there. Called once,
+    before tick 0; without it a timer's phase is wherever it was created, and one whose phase
+    sits on a tick boundary misses cycles to ordinary jitter."""
+    now = time.time_ns()
+    target = t0_ns + int(round(phase * period_ns))
+    wait = (target - now) % period_ns
+    time.sleep(wait / NS_PER_S)
+    timer.reset()
+
+
 def stamp_to_ns(sec: int, nanosec: int) -> int:
     return sec * NS_PER_S + nanosec
 

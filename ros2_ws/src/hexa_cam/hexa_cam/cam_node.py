@@ -51,7 +51,7 @@ class Cam(Node):
         self._pubs[0].publish(String(data=json.dumps(task.to_document())))
         self._pubs[1].publish(_path_msg(path))
         self._pubs[2].publish(_table_msg(table))
-        self.get_logger().info(f'{task.name}: {table.t_s.shape[0]} set-points, {path.n_points} path points')
+        self.get_logger().debug(f'{task.name}: {table.t_s.shape[0]} set-points, {path.n_points} path points')
 
 
 def _table_msg(table):

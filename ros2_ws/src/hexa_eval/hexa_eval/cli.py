@@ -31,7 +31,8 @@ def _user_errors():
     types = [SourceError, UsageError, FkpError]
     for module, name in (('hexa_cam.task', 'TaskError'), ('hexa_cnc.follower', 'FollowerError'),
                          ('hexa_cnc.interpolation', 'InterpolationError'), ('hexa_cnc.servo', 'ServoError'),
-                         ('hexa_eval.metrics', 'MetricsError')):
+                         ('hexa_eval.metrics', 'MetricsError'), ('hexa_eval.graph', 'GraphError'),
+                         ('hexa_eval.bag', 'BagError')):
         try:
             types.append(getattr(__import__(module, fromlist=[name]), name))
         except (ImportError, AttributeError):

@@ -1,0 +1,92 @@
+"""`hexa run` (the node graph) and `hexa analyze` (a run's metrics again from its bag).
+
+Both print the table and JSON of `hexa sim` (hexa_eval.cli.print_result); a realtime run adds
+a line with its missed servo cycles. A failed node or an unusable bag is one line on stderr
+and exit code 2 (hexa_eval.cli._user_errors); Ctrl-C stops every node cleanly (the bag is
+closed and valid) and exits 130.
+"""
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+from hexa_eval.cli import UsageError, _progress, add_sim_options, print_result, sim_config
+
+
+def _replacements(items) -> dict[str, str]:
+    out = {}
+    for item in items or ():
+        node, sep, target = item.partition('=')
+        if not sep or not node or '/' not in target:
+            raise UsageError(f'--replace {item}: expected NODE=PACKAGE/EXECUTABLE (e.g. servo=my_pkg/my_servo)')
+        out[node] = target
+    return out
+
+
+def print_timing(result, args) -> None:
+    """The realtime footer: missed servo cycles (JSON: missed_cycles, missed_cycle_share)."""
+    if args.json or getattr(result, 'mode', 'lockstep') != 'realtime':
+        return
+    cycles = 6 * result.ticks_planned
+    print(f'realtime: {result.missed_cycles_total} of {cycles} servo cycles missed '
+          f'({100.0 * result.missed_cycle_share:.2f} %: command late or absent when the plant applied its tick, '
+          f'or tick skipped by the plant: {result.plant_skipped}); deadline events {result.deadline_missed}')
+
+
+def cmd_run(args) -> int:
+    from hexa_eval.graph import run_graph
+    from hexa_ros.runtime import StopFlag
+    config = sim_config(args)
+    replace = _replacements(args.replace)
+    stop = StopFlag()
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    bar, progress = _progress()
+    try:
+        result = run_graph(config, mode=args.mode, composed=args.composed,
+                           bag_dir=None if args.bag is None else Path(args.bag), replace=replace,
+                           progress=progress, stop_flag=stop, executor=args.executor)
+    finally:
+        if bar:
+            bar.stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    kind = 'composed' if args.composed else 'processes'
+    print_result(result, args, title=f'{config.task} on {config.machine}: node graph ({args.mode}, {kind})')
+    print_timing(result, args)
+    if args.bag and not args.json:
+        print(f'bag: {args.bag}')
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from hexa_eval.bag import analyze_bag
+    result = analyze_bag(Path(args.bag))
+    print_result(result, args, title=f'{result.config.task} on {result.config.machine}: from {args.bag}')
+    print_timing(result, args)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser('run', help='run the ROS 2 node graph (one process per node, or composed)',
+                              description='Start cam, path_follower, six servos, plant, evaluator (and the '
+                              'recorder with --bag), each as its own process by the executable the ament '
+                              'index names (source ros2_ws/install/setup.bash), or all in one process with '
+                              '--composed; print the same table and JSON as hexa sim.')
+    add_sim_options(p)
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                   help='lockstep: /clock advances when every node has answered (deterministic, the '
+                   'default); realtime: wall-clock timers, missed cycles counted')
+    p.add_argument('--composed', action='store_true', help='all nodes in one process on one executor')
+    p.add_argument('--bag', metavar='DIR', help='record every topic into a new rosbag2 bag (MCAP) there')
+    p.add_argument('--replace', action='append', metavar='NODE=PKG/EXE',
+                   help='run another executable for a node (servo replaces all six), e.g. servo=my_pkg/servo')
+    p.add_argument('--executor', choices=('events', 'single', 'multi'), default=None,
+                   help="rclpy executor every node spins on (default events; $HEXA_EXECUTOR)")
+    p.set_defaults(func=cmd_run)
+
+    p = subparsers.add_parser('analyze', help="a run's metrics again from its bag alone",
+                              description='Recompute the metrics of a `hexa run --bag` run from the bag: '
+                              'the SimConfig, tick grid and every tick come from the recorded topics.')
+    p.add_argument('bag', help='bag directory written by hexa run --bag')
+    p.add_argument('--json', action='store_true', help='print one JSON object instead of the table')
+    p.set_defaults(func=cmd_analyze)

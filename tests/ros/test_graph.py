@@ -1,32 +1,42 @@
-"""The node graph end to end on a 20 mm line (130 ticks): multi-process and composed
-runs agree bit for bit with each other, with `hexa sim` and with `hexa analyze` on the bag;
-the bag holds every tick of every stream; a killed node ends the run naming it."""
-import math
+"""The node graph end to end on a 20 mm line (130 ticks): multi-process and composed lock-step
+runs agree bit for bit with each other, with a repeat and with `hexa sim`; `hexa analyze` on
+the bag gives exactly the evaluator's numbers; the bag holds every tick of every stream; a
+killed node ends the run naming it and leaves nothing behind; Ctrl-C to `hexa run` ends
+everything cleanly with a valid bag; realtime mode counts missed cycles; a servo written
+from docs/topics.md alone gives the same run."""
+import json
 import os
 import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hexa_eval.bag import analyze_bag, message_counts, read_messages
+from hexa_eval.bag import analyze_bag, message_counts, read_messages, read_raw
 from hexa_eval.graph import GraphError, executable_path, node_plan, run_graph
-
-from pathlib import Path
+from hexa_ros import wire
 
 SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
+TICK_ARRAYS = ('t_s', 'setpoint_mm', 'command_mm', 'command_mm_s', 'measured_mm', 'sampled_mm', 'position_mm',
+               'quaternion')
+EXECUTABLES = [('hexa_cam', 'cam'), ('hexa_cnc', 'path_follower'), ('hexa_cnc', 'servo'),
+               ('hexa_plant', 'plant'), ('hexa_eval', 'evaluator'), ('hexa_eval', 'recorder')]
 
 
 def live_pids(pids):
+    """Those of pids still running (a zombie counts as gone only once reaped: ours are)."""
     out = []
     for pid in pids:
         try:
             os.kill(pid, 0)
         except ProcessLookupError:
             continue
-        try:   # a zombie is gone for our purposes only once reaped; Popen.wait reaped ours
+        try:
             with open(f'/proc/{pid}/stat') as f:
-                if f.read().split()[2] == 'Z':
+                if f.read().rsplit(')', 1)[1].split()[0] == 'Z':
                     continue
         except OSError:
             continue
@@ -34,18 +44,53 @@ def live_pids(pids):
     return out
 
 
-EXECUTABLES = [('hexa_cam', 'cam'), ('hexa_cnc', 'path_follower'), ('hexa_cnc', 'servo'),
-               ('hexa_plant', 'plant'), ('hexa_eval', 'evaluator'), ('hexa_eval', 'recorder')]
+def children_of(pid):
+    """PIDs whose parent is pid (from /proc)."""
+    out = []
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as f:
+                    if int(f.read().rsplit(')', 1)[1].split()[1]) == pid:
+                        out.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
 
 
-def same(a: dict, b: dict):
-    assert a.keys() == b.keys()
-    for k in a:
-        x, y = a[k], b[k]
-        if isinstance(x, float) and math.isnan(x):
-            assert isinstance(y, float) and math.isnan(y), k
-        else:
-            assert x == y, (k, x, y)
+def assert_same_ticks(a, b):
+    for name in TICK_ARRAYS:
+        np.testing.assert_array_equal(getattr(a.ticks, name), getattr(b.ticks, name), err_msg=name)
+
+
+def stamps(bag, topic):
+    return [wire.read_stamp(data) for _, _, data in read_raw(bag, {topic})]
+
+
+@pytest.fixture(scope='module')
+def short():
+    from hexa_eval.runner import SimConfig
+    return SimConfig(task=SHORT_LINE)
+
+
+@pytest.fixture(scope='module')
+def sim(short):
+    from hexa_eval.runner import simulate
+    return simulate(short)
+
+
+@pytest.fixture(scope='module')
+def process_run(tmp_path_factory, short):
+    bag = tmp_path_factory.mktemp('proc') / 'bag'
+    pids = {}
+    result = run_graph(short, bag_dir=bag, on_started=pids.update)
+    return result, bag, pids
+
+
+@pytest.fixture(scope='module')
+def composed_run(tmp_path_factory, short):
+    bag = tmp_path_factory.mktemp('composed') / 'bag'
+    return run_graph(short, composed=True, bag_dir=bag), bag
 
 
 def test_ament_index_resolves_every_executable():
@@ -54,15 +99,6 @@ def test_ament_index_resolves_every_executable():
         assert path.parts[-3:] == ('lib', pkg, exe) and os.access(path, os.X_OK)
     with pytest.raises(GraphError, match='not in the ament index'):
         executable_path('hexa_no_such_package', 'x')
-
-
-@pytest.fixture(scope='module')
-def process_run(tmp_path_factory):
-    from hexa_eval.runner import SimConfig
-    bag = tmp_path_factory.mktemp('proc') / 'bag'
-    pids = {}
-    result = run_graph(SimConfig(task=SHORT_LINE), bag_dir=bag, on_started=pids.update)
-    return result, bag, pids
 
 
 def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
@@ -78,52 +114,145 @@ def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
         assert counts[f'/hexa/axis_{i}/setpoint'] == n_blocks + 1
     for topic in ('/hexa/setpoints', '/hexa/task', '/hexa/nominal_path', '/hexa/config', '/hexa/summary'):
         assert counts[topic] == 1, topic
-    clocks = {m.clock.sec * 10**9 + m.clock.nanosec for _, _, m in read_messages(bag, {'/clock'})}
-    stamps = sorted(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-                    for _, _, m in read_messages(bag, {'/hexa/tool_pose'}))
-    assert len(set(np.diff(stamps))) == 1 and np.diff(stamps)[0] == 1_000_000   # one T_s apart
-    assert set(stamps) <= clocks and len(clocks) == n + 1                         # /clock: ticks 0..n
-    same(analyze_bag(bag).summary.to_dict(), result.summary.to_dict())
+    poses = stamps(bag, '/hexa/tool_pose')
+    assert sorted(poses) == poses and len(set(np.diff(poses))) == 1 and np.diff(poses)[0] == 1_000_000
+    for topic in ('/hexa/true_joint_states', '/hexa/joint_states', '/hexa/axis_3/command'):
+        assert set(poses) <= set(stamps(bag, topic)), topic                 # every tick on every stream
+    clocks = set(stamps(bag, '/clock'))
+    assert set(poses) <= clocks and len(clocks) == n + 1                    # /clock: ticks 0..n, one T_s apart
+    again = analyze_bag(bag)
+    assert again.summary.to_dict() == result.summary.to_dict()             # hexa analyze == evaluator, exactly
+    assert_same_ticks(again, result)
     assert live_pids(pids.values()) == []
 
 
-def test_composed_graph_is_bit_identical_to_processes(process_run, tmp_path, short_config):
-    composed = run_graph(short_config, composed=True, bag_dir=tmp_path / 'bag')
-    same(composed.summary.to_dict(), process_run[0].summary.to_dict())
-    np.testing.assert_array_equal(composed.ticks.position_mm, process_run[0].ticks.position_mm)
-    np.testing.assert_array_equal(composed.ticks.quaternion, process_run[0].ticks.quaternion)
+def test_multi_process_composed_and_hexa_sim_are_bit_identical(process_run, composed_run, sim):
+    for graph in (process_run[0], composed_run[0]):
+        assert graph.summary.to_dict() == sim.summary.to_dict()
+        assert_same_ticks(graph, sim)
+        as_json, offline = graph.to_dict(), sim.to_dict()
+        assert {k: as_json[k] for k in offline if k != 'wall_s'} == {k: v for k, v in offline.items() if k != 'wall_s'}
+        assert as_json['mode'] == 'lockstep' and as_json['missed_cycles'] == 0
+    assert sim.summary.eps_max_um > 1.0                 # errors on: a comparison of real numbers
 
 
-def test_graph_equals_hexa_sim(process_run, short_config):
-    from hexa_eval.runner import simulate
-    sim = simulate(short_config)
-    assert process_run[0].summary.to_dict() == sim.summary.to_dict()
-    graph, offline = process_run[0].to_dict(), sim.to_dict()
-    assert {k: graph[k] for k in offline if k != 'wall_s'} == {k: v for k, v in offline.items() if k != 'wall_s'}
-    assert graph['mode'] == 'lockstep' and graph['missed_cycles'] == 0
-    np.testing.assert_array_equal(sim.ticks.position_mm, process_run[0].ticks.position_mm)
-    np.testing.assert_array_equal(sim.ticks.measured_mm, process_run[0].ticks.measured_mm)
+def test_two_lockstep_runs_with_one_seed_are_bit_identical_and_seeds_differ(composed_run, short):
+    again = run_graph(short, composed=True)              # no bag: the evaluator's numbers alone
+    assert again.summary.to_dict() == composed_run[0].summary.to_dict()
+    assert again.to_dict()['following_error_max_um'] == composed_run[0].to_dict()['following_error_max_um']
+    other = run_graph(short.replace(seed=1), composed=True)
+    assert other.summary.eps_max_um != again.summary.eps_max_um
 
 
-def test_killed_servo_ends_the_run_naming_it(tmp_path, short_config):
-    from hexa_eval.runner import SimConfig
-    long = short_config.replace(task=short_config.task)   # same task, killed early
-    pids = {}
-    killed_at = []
+def test_killed_servo_ends_the_run_naming_it_and_the_bag_holds_what_came_before(tmp_path, short):
+    from hexa_eval.runner import prepare
+    slow = short.replace(feed_m_min=3.0)                 # 410 ticks: still running when killed
+    pids, killed_at = {}, []
 
     def progress(done, total):
         if 0 < done < total and not killed_at and pids:
             os.kill(pids['servo_3'], signal.SIGKILL)
             killed_at.append(time.monotonic())
 
-    with pytest.raises(GraphError, match=r'servo_3') as err:
-        run_graph(long, bag_dir=tmp_path / 'bag', on_started=pids.update, progress=progress)
+    with pytest.raises(GraphError, match=r'^servo_3: exited with code -9') as err:
+        run_graph(slow, bag_dir=tmp_path / 'bag', on_started=pids.update, progress=progress)
     assert killed_at, 'the run finished before the kill'
     assert time.monotonic() - killed_at[0] < 8.0, err.value
     assert live_pids(pids.values()) == []
-    counts = message_counts(tmp_path / 'bag')                    # the bag opens
-    assert counts['/hexa/tool_pose'] >= 1
-    assert len(list(read_messages(tmp_path / 'bag', {'/hexa/tool_pose'}))) == counts['/hexa/tool_pose']
+    counts = message_counts(tmp_path / 'bag')                        # the bag opens
+    for topic in ('/hexa/tool_pose', '/hexa/joint_states'):
+        got = stamps(tmp_path / 'bag', topic)
+        assert len(got) == counts[topic] >= 2
+        assert np.all(np.diff(got) == 1_000_000), topic             # everything up to the kill, no gap
+    assert counts['/hexa/tool_pose'] < prepare(slow).n_ticks
+
+
+def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+    from hexa_ros import qos, topics
+    from hexa_ros.env import apply_loopback_defaults, fresh_domain_id, run_environment
+    apply_loopback_defaults()
+    domain = fresh_domain_id()
+    env = run_environment(domain_id=domain)
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen([sys.executable, '-m', 'hexa_eval.cli', 'run', SHORT_LINE, '--feed', '3', '--bag', str(bag)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('ctrl_c_probe', context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    seen = {}
+    node.create_subscription(String, topics.STATUS, lambda m: seen.update(json.loads(m.data)), qos.STATUS)
+    nodes = []
+    try:
+        t_end = time.monotonic() + 90
+        while not (seen.get('state') == 'running' and seen.get('tick', 0) > 20) and time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.1)
+            assert proc.poll() is None, proc.communicate()
+        assert seen.get('state') == 'running', seen
+        nodes = children_of(proc.pid)
+        assert len(nodes) == 11                                       # cam .. recorder, each a process
+        proc.send_signal(signal.SIGINT)                               # what Ctrl-C does
+        out, errs = proc.communicate(timeout=30)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130 and 'hexa: interrupted' in errs, (proc.returncode, errs[-500:])
+    assert live_pids(nodes + [proc.pid]) == []
+    counts = message_counts(bag)                                      # closed: metadata written, readable
+    poses = stamps(bag, '/hexa/tool_pose')
+    assert len(poses) == counts['/hexa/tool_pose'] >= 20 and np.all(np.diff(poses) == 1_000_000)
+
+
+def test_realtime_mode_counts_missed_cycles(tmp_path, short):
+    slow = short.replace(feed_m_min=1.0, T_p_s=0.040, T_s_s=0.020)     # 62 ticks of 20 ms
+    result = run_graph(slow, mode='realtime', composed=True, bag_dir=tmp_path / 'bag')
+    d = result.to_dict()
+    n = result.ticks_planned
+    from hexa_eval.runner import prepare
+    assert d['mode'] == 'realtime' and n == prepare(slow).n_ticks > 50
+    assert set(d['missed_by_servo']) == {f'servo_{i}' for i in range(1, 7)}
+    assert d['missed_cycles'] == sum(d['missed_by_servo'].values())
+    assert d['missed_cycle_share'] == d['missed_cycles'] / (6 * n)
+    assert d['missed_cycle_share'] < 0.25                # 20 ms cycles: the graph keeps up
+    assert d['n_ticks'] == len(result.ticks.t_s) == n - d['plant_skipped']
+    t0 = int(json.loads(list(read_messages(tmp_path / 'bag', {'/hexa/status'}))[-1][2].data)['t0_ns'])
+    assert abs(t0 - time.time_ns()) < 60e9                 # realtime stamps are wall times
+    again = analyze_bag(tmp_path / 'bag')
+    assert again.summary.to_dict() == result.summary.to_dict()
+    assert again.to_dict()['missed_cycles'] == d['missed_cycles']
+
+
+def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(process_run, tmp_path):
+    result, bag, _ = process_run
+    out = subprocess.run([sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(bag), '--json'],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert {k: doc[k] for k in result.summary.to_dict()} == result.summary.to_dict()
+    bad = subprocess.run([sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.strip() == f'{tmp_path}: not a rosbag2 bag (no metadata.yaml)'
+
+
+def test_launcher_rejects_bad_requests_in_one_line(tmp_path, short):
+    with pytest.raises(GraphError, match=r'^--mode offline: expected one of lockstep, realtime$'):
+        run_graph(short, mode='offline')
+    with pytest.raises(GraphError, match=r'needs separate processes'):
+        run_graph(short, composed=True, replace={'servo': 'a/b'})
+    with pytest.raises(GraphError, match=r'^--replace nosuch: no such node'):
+        node_plan(short, mode='lockstep', bag_dir=None, replace={'nosuch': 'a/b'})
+    (tmp_path / 'exists').mkdir()
+    with pytest.raises(GraphError, match=r'bag directory already exists$'):
+        run_graph(short, bag_dir=tmp_path / 'exists')
 
 
 MINIMAL_SERVO = r'''#!{python}
@@ -183,8 +312,7 @@ except BaseException:
 '''
 
 
-def test_replaced_servos_from_the_contract_give_the_same_run(process_run, tmp_path, short_config):
-    import sys
+def test_replaced_servos_from_the_contract_give_the_same_run(process_run, tmp_path, short):
     prefix = tmp_path / 'prefix'
     (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages').mkdir(parents=True)
     (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'test_servo').write_text('')
@@ -195,9 +323,9 @@ def test_replaced_servos_from_the_contract_give_the_same_run(process_run, tmp_pa
     old = os.environ['AMENT_PREFIX_PATH']
     os.environ['AMENT_PREFIX_PATH'] = f'{prefix}{os.pathsep}{old}'
     try:
-        plan = node_plan(short_config, mode='lockstep', bag_dir=tmp_path / 'b', replace={'servo': 'test_servo/servo'})
+        plan = node_plan(short, mode='lockstep', bag_dir=tmp_path / 'b', replace={'servo': 'test_servo/servo'})
         assert [s.package for s in plan if s.name.startswith('servo_')] == ['test_servo'] * 6
-        result = run_graph(short_config, bag_dir=tmp_path / 'bag', replace={'servo': 'test_servo/servo'})
+        result = run_graph(short, replace={'servo': 'test_servo/servo'})
     finally:
         os.environ['AMENT_PREFIX_PATH'] = old
-    same(result.summary.to_dict(), process_run[0].summary.to_dict())
+    assert result.summary.to_dict() == process_run[0].summary.to_dict()

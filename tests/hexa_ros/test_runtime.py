@@ -1,0 +1,89 @@
+"""hexa_ros.runtime: the executors nodes spin on, spin slices, and the composed mode's shared
+/clock subscription; hexa_ros.lockstep's realtime start and timer phase."""
+import time
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from hexa_ros import runtime, wire
+from hexa_ros.lockstep import align_timer, realtime_start_ns
+
+
+@pytest.mark.parametrize('kind', runtime.EXECUTORS)
+def test_each_executor_runs_timers_in_slices(ros_context, kind):
+    node = rclpy.create_node(f'slice_probe_{kind}', context=ros_context)
+    executor = runtime.make_executor(ros_context, kind)
+    calls = []
+    node.create_timer(0.005, lambda: calls.append(time.monotonic()))
+    executor.add_node(node)
+    try:
+        t0 = time.monotonic()
+        runtime.spin_slice(executor, 0.2)
+        took = time.monotonic() - t0
+        assert 0.19 < took < 0.6
+        assert 15 <= len(calls) <= 41          # a 5 ms timer over 0.2 s
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_executor_kind_comes_from_the_environment(monkeypatch):
+    monkeypatch.setenv(runtime.EXECUTOR_ENV, 'single')
+    assert runtime.executor_kind() == 'single'
+    assert runtime.executor_kind('events') == 'events'
+    monkeypatch.setenv(runtime.EXECUTOR_ENV, 'fast')
+    with pytest.raises(ValueError, match=r"^HEXA_EXECUTOR: 'fast' is not one of events, single, multi$"):
+        runtime.executor_kind()
+
+
+def test_shared_sim_time_drives_every_clock_from_one_subscription(ros_context):
+    sim = [Parameter('use_sim_time', value=True)]
+    nodes = [rclpy.create_node(f'clock_user_{i}', context=ros_context, parameter_overrides=sim) for i in range(3)]
+    wall = rclpy.create_node('wall_user', context=ros_context)
+    executor = runtime.make_executor(ros_context, 'events')
+    pub = wall.create_publisher(Clock, '/clock', 10)
+    for n in nodes + [wall]:
+        executor.add_node(n)
+    try:
+        assert len(wall.get_subscriptions_info_by_topic('/clock')) == 3
+        assert runtime.share_sim_time(nodes + [wall]) == 2
+        runtime.spin_slice(executor, 0.3)
+        assert len(wall.get_subscriptions_info_by_topic('/clock')) == 1
+        t_end = time.monotonic() + 5
+        while time.monotonic() < t_end and any(n.get_clock().now().nanoseconds != 7_000_000_123 for n in nodes):
+            pub.publish(wire.clock(7_000_000_123))
+            runtime.spin_slice(executor, 0.05)
+        assert [n.get_clock().now().nanoseconds for n in nodes] == [7_000_000_123] * 3
+        assert all(n.get_parameter('use_sim_time').value for n in nodes)
+        assert wall.get_clock().now().nanoseconds > 10**18          # untouched: system time
+    finally:
+        executor.shutdown()
+        for n in nodes + [wall]:
+            n.destroy_node()
+
+
+def test_realtime_start_is_ahead_and_on_a_block_boundary():
+    now = 1_700_000_000_123_456_789
+    t0 = realtime_start_ns(now, 10_000_000, lead_ns=500_000_000)
+    assert t0 % 10_000_000 == 0 and now + 500_000_000 <= t0 < now + 510_000_000
+
+
+def test_align_timer_sets_the_phase_of_a_wall_timer(ros_context):
+    node = rclpy.create_node('phase_probe', context=ros_context)
+    executor = runtime.make_executor(ros_context, 'events')
+    period_ns = 20_000_000
+    fired = []
+    timer = node.create_timer(period_ns / 1e9, lambda: fired.append(time.time_ns()))
+    executor.add_node(node)
+    try:
+        t0 = (time.time_ns() // period_ns) * period_ns
+        align_timer(timer, t0, period_ns, 0.25)
+        runtime.spin_slice(executor, 0.25)
+        phases = sorted(((t - t0) % period_ns) / period_ns for t in fired)
+        assert len(phases) >= 8
+        assert 0.2 < phases[len(phases) // 2] < 0.45          # median phase: a quarter period (+ latency)
+    finally:
+        executor.shutdown()
+        node.destroy_node()

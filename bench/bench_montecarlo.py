@@ -33,11 +33,22 @@ def main():
     total_s = time.perf_counter() - t0
     st = mc.stats()
     per_draw = run_s / args.draws
+    # The same draw once more in this process: its exact FKP is cached, so this is the
+    # simulation alone, what a draw would cost without a first-tick msolve solve.
+    import dataclasses
+    from hexa_eval.runner import simulate
+    warm = dataclasses.replace(config, seed=0)
+    simulate(warm)
+    t2 = time.perf_counter()
+    simulate(warm)
+    sim_only = time.perf_counter() - t2
     print(json.dumps({
         'benchmark': f'monte carlo, paper-arc order 3, T_p 10 ms, 30 m/min, all errors on, {args.workers} workers',
         'python': platform.python_version(), 'cpu_count': os.cpu_count(), 'load_avg_1min_before': round(load, 2),
         'draws': args.draws, 'ok': mc.n_ok, 'wall_s': round(total_s, 2), 'wall_s_draws_only': round(run_s, 2),
         's_per_draw': round(per_draw, 4), 'projected_wall_s_1000_draws': round(per_draw * 1000, 1),
+        's_per_draw_simulation_only_one_core': round(sim_only, 4),
+        'projected_wall_s_1000_draws_without_first_tick_msolve': round(sim_only * 1000 / args.workers, 1),
         'target_s_1000_draws': TARGET_S_1000, 'within_target': per_draw * 1000 < TARGET_S_1000,
         'finish_um': {k: round(st[k], 4) for k in ('median', 'p95', 'max')},
         'settled_at': {k: mc.settled_at(k) for k in ('median', 'p95')},

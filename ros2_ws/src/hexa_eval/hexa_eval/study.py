@@ -279,7 +279,8 @@ def run_paper(base: SimConfig, *, seeds: Sequence[int] = (0,), orders: Sequence[
             options.append((mode, graph))
             where.append((case, k))
     t0 = time.perf_counter()
-    own = engine is None or (graph and engine.kind != 'serial')
+    # The graph runs one case at a time in this process (each on its own ROS domain).
+    own = graph or engine is None
     eng = Engine(workers=1) if graph else (engine or Engine())
     try:
         records = eng.map(configs, options, progress=progress)

@@ -104,6 +104,8 @@ def cmd_paper(args) -> int:
     seeds = tuple(range(args.first_seed, args.first_seed + args.seeds))
     if args.graph and (args.workers or args.scheduler):
         raise UsageError('--graph runs the cases one after the other in this process; drop --workers/--scheduler')
+    if args.out:
+        import hexa_eval.plots  # noqa: F401  (before the pool forks: workers then draw without importing matplotlib)
     with contextlib.ExitStack() as stack:
         engine = None if args.graph else stack.enter_context(_engine(args))
         with _progress('paper study') as progress:

@@ -75,3 +75,43 @@ def test_tick_time_is_the_followers_formula_bit_for_bit():
     for T_p, T_s in ((0.010, 0.001), (0.005, 0.0005), (0.0025, 0.001)):
         np.testing.assert_array_equal(tick_time_s(k, u, T_p, T_s), follower_tick_time(k, u, T_p, T_s))
         assert tick_time_s(1234, 7, T_p, T_s) == follower_tick_time(1234, 7, T_p, T_s)
+
+
+def test_tick_timer_fires_a_tick_its_timer_skipped(ros_context):
+    # An extra rcl_timer_call for one clock reading (what a second dispatch does) pushes the
+    # timer's next call a period too far; the clock-jump check must still fire the next tick.
+    import time
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from hexa_ros import runtime, wire
+    from hexa_ros.lockstep import TickTimer
+    grid = TickGrid.from_periods(0.001)
+    for safety_net in (True, False):
+        node = rclpy.create_node(f'ticker_{safety_net}', context=ros_context,
+                                 parameter_overrides=[Parameter('use_sim_time', value=True)])
+        pub = node.create_publisher(Clock, '/clock', 10)
+        acted = []
+        loop = TickLoop(grid, ready=lambda k: True, act=acted.append)
+        ticker = TickTimer(node, grid.T_s_ns, loop.fire, safety_net=safety_net)
+        executor = runtime.make_executor(ros_context, 'events')
+        executor.add_node(node)
+        try:
+            def advance_to(k):
+                t_end = time.monotonic() + 5
+                while (not acted or acted[-1] < k) and time.monotonic() < t_end:
+                    pub.publish(wire.clock(grid.stamp_ns(k)))
+                    runtime.spin_slice(executor, 0.02)
+            for k in range(3):
+                advance_to(k)
+            assert acted == [0, 1, 2]
+            with ticker.timer.handle:
+                ticker.timer.handle.call_timer()          # the duplicate dispatch
+            advance_to(3)
+            if safety_net:
+                assert acted == [0, 1, 2, 3] and ticker.rescued == 1
+            else:
+                assert acted == [0, 1, 2]                 # the timer skipped tick 3: a lock-step deadlock
+        finally:
+            executor.shutdown()
+            node.destroy_node()

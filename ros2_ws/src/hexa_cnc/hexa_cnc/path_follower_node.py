@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cnc.follower import PathFollower, samples_per_interval
 from hexa_ros import conversions, qos, topics, wire
-from hexa_ros.lockstep import TickGrid, TickLoop
+from hexa_ros.lockstep import TickGrid, TickLoop, TickTimer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -57,7 +57,7 @@ class Follower(Node):
         else:
             block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
             self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_block)
-            self._timer = self.create_timer(self.ticks.block_ns / 1e9, self._on_timer)
+            self._ticker = TickTimer(self, self.ticks.block_ns, self.loop.fire)
 
     def _on_table(self, msg: JointTrajectory) -> None:
         if self.follower is not None:
@@ -70,9 +70,6 @@ class Follower(Node):
         if not self.realtime:
             self.loop.last_tick = self.follower.n_blocks
             self.loop.pump()
-
-    def _on_timer(self) -> None:
-        self.loop.fire(self.get_clock().now().nanoseconds)
 
     def _publish_block(self, j: int) -> None:
         stamp = self.ticks.stamp_ns(j * self.N)

@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 from hexa_cnc.follower import samples_per_interval
 from hexa_cnc.servo import IdealServo, PidServo
 from hexa_ros import conversions, qos, topics, wire
-from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, align_timer
+from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, TickTimer, align_timer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -70,7 +70,7 @@ class Servo(Node):
             self._timer = self.create_timer(p['T_s_s'], self._on_realtime_timer)
         else:
             self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
-            self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
+            self._ticker = TickTimer(self, self.grid.T_s_ns, self.loop.fire)
 
     def _on_block(self, data: bytes) -> None:
         stamp, _, _, pos, vel, _ = wire.read_trajectory(data)
@@ -90,9 +90,6 @@ class Servo(Node):
             return
         self.measured[k] = position[self.axis - 1]
         self.loop.pump()
-
-    def _on_timer(self) -> None:
-        self.loop.fire(self.get_clock().now().nanoseconds)
 
     def _ready(self, k: int) -> bool:
         return (k // self.N) * self.N in self.blocks and (k - 1) in self.measured

@@ -110,6 +110,18 @@ class RunResult(SimResult):
     plant_skipped: int = 0
     ticks_planned: int = 0
     reported_following_error_um: list | None = None   # the evaluator's, when no bag holds the ticks
+    ticks_timed: int = 0              # ticks after the first block (start-up excluded) ...
+    ticking_wall_s: float = 0.0       # ... and the plant's wall time for them
+
+    @property
+    def ticks_per_s(self) -> float:
+        """The graph's steady tick rate (wall clock, first block excluded); 0 if unknown."""
+        return self.ticks_timed / self.ticking_wall_s if self.ticking_wall_s > 0 else 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall second while ticking (1.0: as fast as the machine runs)."""
+        return self.ticks_per_s * self.config.T_s_s
 
     @property
     def following_error_max_um(self) -> np.ndarray:
@@ -129,6 +141,8 @@ class RunResult(SimResult):
 
     def to_dict(self) -> dict:
         out = super().to_dict()
+        out.update(ticks_per_s=self.ticks_per_s, real_time_factor=self.real_time_factor,
+                   ticks_timed=self.ticks_timed, ticking_wall_s=self.ticking_wall_s)
         out.update(mode=self.mode, missed_cycles=self.missed_cycles_total,
                    missed_cycle_share=self.missed_cycle_share, missed_by_servo=dict(self.missed_cycles),
                    deadline_missed=self.deadline_missed, plant_skipped=self.plant_skipped)
@@ -141,7 +155,9 @@ class RunResult(SimResult):
                    missed_cycles={k: int(v) for k, v in (status.get('missed_cycles') or {}).items()},
                    deadline_missed=int(sum((status.get('deadline_missed') or {}).values())),
                    plant_skipped=int(status.get('plant_skipped', 0)),
-                   ticks_planned=int(status.get('ticks_planned') or status.get('n_ticks') or len(ticks.t_s)))
+                   ticks_planned=int(status.get('ticks_planned') or status.get('n_ticks') or len(ticks.t_s)),
+                   ticks_timed=int(status.get('ticks_timed', 0)),
+                   ticking_wall_s=float(status.get('ticking_wall_s', 0.0)))
 
 
 def task_feed_m_min(task) -> float:

@@ -293,7 +293,8 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
                      deadline_missed=int(doc.get('deadline_missed', 0)),
                      plant_skipped=int(doc.get('plant_skipped', 0)),
                      ticks_planned=int(summary_doc.get('ticks_planned', n)),
-                     reported_following_error_um=doc.get('following_error_max_um'))
+                     reported_following_error_um=doc.get('following_error_max_um'),
+                     ticks_timed=int(doc.get('ticks_timed', 0)), ticking_wall_s=float(doc.get('ticking_wall_s', 0.0)))
 
 
 def _init_context(domain_id: int):

@@ -48,7 +48,7 @@ from hexa_plant.plant_model import Plant
 from hexa_plant.seeds import PathSeeds, seconds_to_ns
 from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import (PLANT_PHASE, WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop,
-                               align_timer, block_ticks, realtime_start_ns, tick_time_s)
+                               TickTimer, align_timer, block_ticks, realtime_start_ns, tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
@@ -118,6 +118,7 @@ class PlantNode(Node):
         self._held = {}                                         # realtime: command each axis holds
         self._fkp_jobs = []                                     # realtime: pose batches on the FKP thread
         self.aligned = False                                    # realtime: timer phase set (align_timer)
+        self._timed_from = self._timed_to = None                # wall clock of the timed ticks
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
@@ -127,7 +128,7 @@ class PlantNode(Node):
         else:
             self.clock_owner = ClockOwner(self, self.grid, qos.CLOCK)
             self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
-            self._timer = self.create_timer(self.grid.T_s_ns / 1e9, self._on_timer)
+            self._ticker = TickTimer(self, self.grid.T_s_ns, self._on_tick)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self._status_timer = self.create_timer(STATUS_PERIOD_S, lambda: self._report(), clock=steady)
 
@@ -198,9 +199,8 @@ class PlantNode(Node):
             self.loop.pump()
         return on_command
 
-    def _on_timer(self) -> None:
-        if self.started:
-            self.loop.fire(self.get_clock().now().nanoseconds)
+    def _on_tick(self, now_ns: int) -> bool:
+        return self.started and self.loop.fire(now_ns)
 
     def _seed(self, ks):
         """Seeds at ticks ks (one block's worth at a time, computed once per block)."""
@@ -223,6 +223,9 @@ class PlantNode(Node):
                                                 motion.actual_mm[0]))
         self._pending.append((k, motion.sampled_mm[0]))
         self.n_stepped += 1
+        if self.n_stepped == self.N + 1:
+            # the tick rate is timed from here: the first block holds start-up (the exact first pose)
+            self._timed_from = time.monotonic()
         if self.p['fkp_batch'] == 'tick' or k % self.N == self.N - 1:
             self._locate()
 
@@ -295,6 +298,7 @@ class PlantNode(Node):
         self._locate()
         for job in self._fkp_jobs:          # realtime: every pose is out before 'done'
             job.result()
+        self._timed_to = time.monotonic()
         self.done = True
         if self.clock_owner is not None:
             self.clock_owner.finish()
@@ -330,6 +334,9 @@ class PlantNode(Node):
                'T_s_ns': self.grid.T_s_ns, 'fkp_fallbacks': 0 if self.core is None else int(self.core.fallbacks)}
         if final:
             doc.update(state='done', n_ticks=self.n_stepped)
+            if self._timed_from is not None:      # wall time of the ticks after the first block
+                doc.update(ticks_timed=self.n_stepped - self.N - 1,
+                           ticking_wall_s=round(self._timed_to - self._timed_from, 6))
             if self.realtime:
                 doc.update(missed_cycles=self.missed_cycles(), deadline_missed=self.deadline_missed,
                            plant_skipped=self.skipped, ticks_planned=self.n_table_ticks)

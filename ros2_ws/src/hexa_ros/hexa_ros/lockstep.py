@@ -206,9 +206,13 @@ class TickLoop:
     def finished(self) -> bool:
         return self.last_tick is not None and self.next_tick > self.last_tick
 
-    def fire(self, now_ns: int) -> None:
-        self.fired_through = max(self.fired_through, self.grid.ticks_reached(now_ns))
+    def fire(self, now_ns: int) -> bool:
+        """Mark every tick up to now as fired, act on what is ready; True if a tick was new."""
+        reached = self.grid.ticks_reached(now_ns)
+        new = reached > self.fired_through
+        self.fired_through = max(self.fired_through, reached)
         self.pump()
+        return new
 
     def pump(self) -> None:
         while (not self.finished and self.next_tick <= self.fired_through
@@ -216,6 +220,46 @@ class TickLoop:
             k = self.next_tick
             self.next_tick += 1
             self.act(k)
+
+
+class TickTimer:
+    """A node's periodic timer on its own clock, with a safety net for lock-step.
+
+    The timer fires the node's ticks (on_fire(now_ns)). On ROS time an rcl timer can skip a
+    period: rcl_timer_call moves the next call one period on from the previous one without
+    checking it was due, so a second dispatch for one clock reading pushes the next call a
+    period too far (seen here: a graph stalled at a block boundary, all servos waiting for the
+    follower's block, about once in ten paper-line runs). In lock-step a skipped period is a
+    deadlock, since /clock waits for that very tick. So every forward jump of the clock also
+    checks the timer: not due although the clock has reached a new tick of the loop means it
+    skipped, and on_fire runs from the jump. on_fire must be idempotent (TickLoop.fire is);
+    it returns True when it marked a new tick."""
+
+    def __init__(self, node, period_ns: int, on_fire: Callable[[int], bool], *, safety_net: bool = True):
+        self._on_fire = on_fire
+        self._clock = node.get_clock()
+        self.timer = node.create_timer(period_ns / NS_PER_S, self._on_timer)
+        self.rescued = 0
+        self._logger = node.get_logger()
+        self._jump = None
+        if safety_net:
+            from rclpy.clock import JumpThreshold
+            from rclpy.duration import Duration
+            self._jump = self._clock.create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
+                post_callback=self._on_jump)
+
+    def _on_timer(self) -> None:
+        self._on_fire(self._clock.now().nanoseconds)
+
+    def _on_jump(self, _jump) -> None:
+        until = self.timer.time_until_next_call()
+        if until is None or until <= 0:
+            return                      # due: the timer fires this tick itself
+        if self._on_fire(self._clock.now().nanoseconds):
+            self.rescued += 1
+            self._logger.warning(f'timer skipped a period at {self._clock.now().nanoseconds} ns: '
+                                 f'tick fired from the clock jump ({self.rescued} so far)')
 
 
 class Stopwatch:

@@ -10,10 +10,10 @@ plus configuration errors drawn once). Each servo tick it
    platform actually has at the sampling instant include the timing errors
    (clock jitter and resolution, per-axis skew), by linear interpolation between
    this tick's and the previous tick's lengths.
-2. finds the tool pose (``locate``) by FKP with the true machine: the exact solver at
-   the first tick (the real solution closest to the start pose, the paper's
-   PlusPres), Newton after, and the exact solver again when Newton fails or its
-   answer jumps away from the previous tick's pose (another assembly mode).
+2. finds the tool pose (``locate``) by FKP with the true machine: at the first tick the
+   exact solver's real root closest to the start pose (the paper's PlusPres), carried to
+   the true machine by Newton; Newton from the CAM's pose of each tick after; and the
+   exact solver again when Newton fails or lands on another assembly mode.
 
 ``move``/``locate`` take stacks of ticks and process them in order; ``step`` is one
 tick. Stack and tick give bit-identical numbers (same elementwise operations, same
@@ -40,7 +40,8 @@ TRACK_ITERATIONS = 4
 NEVER_STOP = -1.0
 #: Smallest stack handed to newton_fkp (see Plant._newton).
 MIN_STACK = NEWTON_SMALL_BATCH + 1
-#: A tracked pose farther than this from the previous one is a jump to another branch.
+#: A Newton answer farther than this from its seed (the CAM's pose of the tick) has jumped to
+#: another assembly mode: errors move the tool by microns, other modes are > 100 mm away.
 JUMP_MM = 5.0
 JUMP_RAD = 0.05
 
@@ -90,6 +91,7 @@ class Plant:
         self._timing = draws.timing
         self._tick = 0
         self._previous_mm = np.array(initial_lengths_mm, dtype=float)
+        self._initial_mm = self._previous_mm.copy()
         self._axis = AxisModel(axis or AxisLimits(), self.T_s_s, initial_lengths_mm) if servo_mode == 'pid' else None
         self._start = (np.asarray(start_position_mm, dtype=float), np.asarray(start_R, dtype=float))
         self._pose = None  # previous located pose (position (3,), R (3, 3))
@@ -129,38 +131,33 @@ class Plant:
     # -- 2. tool pose --------------------------------------------------------------------------
     def locate(self, lengths_mm, seed_position_mm, seed_R) -> Located:
         """Tool poses for ticks in order, by Newton from each tick's seed (the CAM's theoretical
-        pose of the same instant), checked for continuity against the previous tick's pose.
+        pose of the same instant).
 
         Seeding from the theoretical pose rather than the previous solution makes every tick
         independent, so a stack of ticks is solved in one vectorized call and gives, row for row,
-        the same bits as one tick at a time. Continuity — the tracking — is enforced by the jump
-        check: a solution that is not converged or that moved more than JUMP_MM / JUMP_RAD from
-        the previous tick's pose is replaced by the exact solver's real solution closest to it.
+        the same bits as one tick at a time. The branch is tracked through the seed: the true
+        pose is within the errors' reach (far under a millimetre) of the CAM's, every other
+        assembly mode over a hundred millimetres away, so a Newton answer that is not converged
+        or lies more than JUMP_MM / JUMP_RAD from its seed has jumped, and is replaced by the
+        exact solver's real solution closest to the previous tick's pose. Unlike a distance to
+        the previous tick, this does not depend on how far the tool moves per tick.
         """
         lengths = np.asarray(lengths_mm, dtype=float).reshape(-1, 6)
         seeds_p = np.asarray(seed_position_mm, dtype=float).reshape(-1, 3)
         seeds_R = np.asarray(seed_R, dtype=float).reshape(-1, 3, 3)
         m = lengths.shape[0]
         res, ok = self._newton(lengths, seeds_p, seeds_R)
-        out = Located(res.position_mm.copy(), res.R.copy(), np.full(m, METHOD_TRACK, dtype=np.int8),
-                      res.residual_mm.copy())
-        j = 0
-        if self._pose is None:  # first tick: the exact solution closest to the start (PlusPres)
-            self._exact(lengths[0], self._start, out, 0)
-            j = 1
-        while j < m:
-            # Ticks whose Newton answer is fine and continuous with its predecessor pass as a block.
-            prev_p = np.vstack([self._pose[0][None], out.position_mm[j:m - 1]])
-            prev_R = np.concatenate([self._pose[1][None], out.R[j:m - 1]])
-            good = ok[j:] & ~self._far(out.position_mm[j:], out.R[j:], prev_p, prev_R)
-            bad = np.flatnonzero(~good)
-            stop = j + (bad[0] if bad.size else m - j)
-            if stop > j:
-                self._pose = (out.position_mm[stop - 1].copy(), out.R[stop - 1].copy())
-            if stop < m:
-                self.fallbacks += 1
-                self._exact(lengths[stop], self._pose, out, stop, METHOD_RECOVERED)
-            j = stop + 1
+        ok &= ~_far(res.position_mm, res.R, seeds_p, seeds_R)
+        out = Located(res.position_mm, res.R, np.full(m, METHOD_TRACK, dtype=np.int8), res.residual_mm)
+        start = 0
+        if self._pose is None:
+            self._first_pose(lengths[0], out)
+            start = 1
+        for j in start + np.flatnonzero(~ok[start:]):
+            self.fallbacks += 1
+            reference = self._pose if j == 0 else (out.position_mm[j - 1], out.R[j - 1])
+            self._exact(self.true_machine, lengths[j], reference, out, j, METHOD_RECOVERED)
+        self._pose = (out.position_mm[-1].copy(), out.R[-1].copy())
         return out
 
     def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):
@@ -168,11 +165,19 @@ class Plant:
         motion = self.move(command_position_mm, command_velocity_mm_s)
         return motion, self.locate(motion.sampled_mm, seed_position_mm, seed_R)
 
-    @staticmethod
-    def _far(p, R, prev_p, prev_R) -> np.ndarray:
-        moved = np.linalg.norm(p - prev_p, axis=1)
-        cos = (np.einsum('nij,nij->n', R, prev_R) - 1.0) / 2.0
-        return (moved > JUMP_MM) | (np.arccos(np.clip(cos, -1.0, 1.0)) > JUMP_RAD)
+    def _first_pose(self, lengths, out):
+        """The first tick (the paper's MGDexact + PlusPres): the exact solver's real solutions of the
+        NOMINAL machine at the start lengths, the one closest to the start pose, carried to the true
+        machine by Newton. The nominal solve is the same for every seed (cached), and the assembly
+        mode is continuous in the configuration errors; if Newton fails or lands away from that
+        root, the true machine is solved exactly instead."""
+        root = _exact_closest(self.nominal, self._initial_mm, self._start)
+        res, ok = self._newton(lengths[None], root.position_mm[None], root.R[None])
+        if ok[0] and not _far(res.position_mm, res.R, root.position_mm[None], root.R[None])[0]:
+            out.position_mm[0], out.R[0], out.residual_mm[0] = res.position_mm[0], res.R[0], res.residual_mm[0]
+            out.method[0] = METHOD_EXACT
+        else:
+            self._exact(self.true_machine, lengths, self._start, out, 0, METHOD_EXACT)
 
     def _newton(self, lengths, seed_p, seed_R):
         """A fixed number of Newton steps for every row, so no row leaves the batch early, and
@@ -193,17 +198,29 @@ class Plant:
             ok = ok[:m]
         return res, ok
 
-    def _exact(self, lengths, reference, out, j, method=METHOD_EXACT):
-        key = b''.join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (
-            self.true_machine.base_mm, self.true_machine.platform_mm, lengths, reference[0], reference[1]))
-        best = _EXACT_CACHE.get(key)
-        if best is None:
-            best = exact_fkp(self.true_machine, lengths, reference[0], reference[1])[0]
-            if len(_EXACT_CACHE) >= _EXACT_CACHE_MAX:
-                _EXACT_CACHE.pop(next(iter(_EXACT_CACHE)))
-            _EXACT_CACHE[key] = best
-        self._store(out, j, best.position_mm, best.R, method, best.residual_mm)
+    @staticmethod
+    def _exact(machine, lengths, reference, out, j, method):
+        best = _exact_closest(machine, lengths, reference)
+        out.position_mm[j], out.R[j], out.method[j], out.residual_mm[j] = (best.position_mm, best.R, method,
+                                                                           best.residual_mm)
 
-    def _store(self, out, j, p, R, method, residual):
-        out.position_mm[j], out.R[j], out.method[j], out.residual_mm[j] = p, R, method, residual
-        self._pose = (out.position_mm[j].copy(), out.R[j].copy())
+
+def _far(p, R, ref_p, ref_R) -> np.ndarray:
+    """Rows farther than JUMP_MM / JUMP_RAD from their reference pose."""
+    moved = np.linalg.norm(p - ref_p, axis=1)
+    cos = (np.einsum('nij,nij->n', R, ref_R) - 1.0) / 2.0
+    return (moved > JUMP_MM) | (np.arccos(np.clip(cos, -1.0, 1.0)) > JUMP_RAD)
+
+
+def _exact_closest(machine: Machine, lengths, reference):
+    """exact_fkp's real solution closest to ``reference``; cached by the exact input bytes, because
+    studies start many runs from the same lengths on the same machine (~1 s per solve)."""
+    key = b''.join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (
+        machine.base_mm, machine.platform_mm, lengths, reference[0], reference[1]))
+    best = _EXACT_CACHE.get(key)
+    if best is None:
+        best = exact_fkp(machine, lengths, reference[0], reference[1])[0]
+        if len(_EXACT_CACHE) >= _EXACT_CACHE_MAX:
+            _EXACT_CACHE.pop(next(iter(_EXACT_CACHE)))
+        _EXACT_CACHE[key] = best
+    return best

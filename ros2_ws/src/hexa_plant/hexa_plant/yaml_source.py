@@ -102,7 +102,7 @@ def parse_yaml(text: str, filename: str = '<string>', cls=SourceError) -> YamlSo
     except SourceError as exc:
         raise cls(f'{filename}:{exc}') from None
     except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
-        raise cls(f'{filename}:1:1: invalid YAML value: {exc}') from None
+        raise cls(f'{filename}:1:1: invalid YAML value: {" ".join(str(exc).split())}') from None
     return YamlSource(value, filename, marks)
 
 

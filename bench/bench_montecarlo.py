@@ -1,10 +1,11 @@
 """Monte Carlo of the paper's arc (order 3, T_p 10 ms, 30 m/min, every error source on) on 2
 worker processes (issue 6: 1,000 draws under 2 minutes).
 
-Every draw is a new seed, hence a new true machine and new first-tick leg lengths: the plant
-solves the exact FKP (msolve, ~1 s) at the first tick of every draw, and that solve, not the
-~0.1 s of simulation, sets the cost. `--draws N` (default 1000) picks the size; the JSON gives
-the measured time and the time per draw, and projects the measured rate to 1,000 draws.
+Every draw is a new seed, hence a new true machine. The plant's first tick starts from the
+nominal machine's exact roots (one msolve solve per process, cached) and carries the closest one
+to the draw's true machine by Newton, so a draw costs its ~0.1 s of simulation. `--draws N`
+(default 1000) picks the size; the JSON gives the measured time and the time per draw, and
+projects the measured rate to 1,000 draws.
 """
 import argparse
 import json

@@ -101,12 +101,11 @@ def message_counts(path: str | Path) -> dict[str, int]:
 @dataclass
 class RunResult(SimResult):
     """A graph run's result: runner.SimResult plus the timing mode and, in realtime, what the
-    plant counted (its final /hexa/status): per servo the cycles no command was stamped for,
-    the command streams' deadline-missed events, the ticks its own timer skipped."""
+    plant counted (its final /hexa/status): per servo the cycles whose command was late or
+    absent when the plant applied the tick (ticks the plant skipped included), and those skips."""
 
     mode: str = 'lockstep'
     missed_cycles: dict = field(default_factory=dict)
-    deadline_missed: int = 0
     plant_skipped: int = 0
     ticks_planned: int = 0
     reported_following_error_um: list | None = None   # the evaluator's, when no bag holds the ticks
@@ -145,7 +144,7 @@ class RunResult(SimResult):
                    ticks_timed=self.ticks_timed, ticking_wall_s=self.ticking_wall_s)
         out.update(mode=self.mode, missed_cycles=self.missed_cycles_total,
                    missed_cycle_share=self.missed_cycle_share, missed_by_servo=dict(self.missed_cycles),
-                   deadline_missed=self.deadline_missed, plant_skipped=self.plant_skipped)
+                   plant_skipped=self.plant_skipped)
         return out
 
     @classmethod
@@ -153,7 +152,6 @@ class RunResult(SimResult):
         return cls(config, ticks, errors, summary, int(status.get('fkp_fallbacks', 0)), wall_s,
                    feed_m_min=feed_m_min, mode=status.get('mode', 'lockstep'),
                    missed_cycles={k: int(v) for k, v in (status.get('missed_cycles') or {}).items()},
-                   deadline_missed=int(sum((status.get('deadline_missed') or {}).values())),
                    plant_skipped=int(status.get('plant_skipped', 0)),
                    ticks_planned=int(status.get('ticks_planned') or status.get('n_ticks') or len(ticks.t_s)),
                    ticks_timed=int(status.get('ticks_timed', 0)),

@@ -290,7 +290,6 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
     return RunResult(config, ticks, None, summary, int(doc.get('fkp_fallbacks', 0)), wall_s,
                      feed_m_min=float(doc['feed_m_min']), mode=doc.get('mode', 'lockstep'),
                      missed_cycles=dict(doc.get('missed_by_servo') or {}),
-                     deadline_missed=int(doc.get('deadline_missed', 0)),
                      plant_skipped=int(doc.get('plant_skipped', 0)),
                      ticks_planned=int(summary_doc.get('ticks_planned', n)),
                      reported_following_error_um=doc.get('following_error_max_um'),

@@ -30,7 +30,7 @@ def print_timing(result, args) -> None:
     cycles = 6 * result.ticks_planned
     print(f'realtime: {result.missed_cycles_total} of {cycles} servo cycles missed '
           f'({100.0 * result.missed_cycle_share:.2f} %: command late or absent when the plant applied its tick, '
-          f'or tick skipped by the plant: {result.plant_skipped}); deadline events {result.deadline_missed}')
+          f'or tick skipped by the plant: {result.plant_skipped})')
 
 
 def cmd_run(args) -> int:

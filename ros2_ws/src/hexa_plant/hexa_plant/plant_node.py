@@ -15,9 +15,8 @@ Realtime (wall clock): when every reader has matched it announces t0 (a wall tim
 ahead) on /hexa/status; its T_s timer (phase PLANT_PHASE of the cycle; the servos command at
 SERVO_PHASE) then steps tick (now - t0) // T_s with the latest command of each axis, whatever
 its stamp (asynchronous axes are real). Missed cycles, per axis: ticks stepped without that
-axis' command for the tick (late or absent) plus ticks the plant's own timer skipped; also
-the command streams' deadline-missed events. All go out with 'done' after the last tick of
-the set-point table. Tool poses are solved on a worker thread, so an FKP recovery never
+axis' command for the tick (late or absent) plus ticks the plant's own timer skipped. They
+go out with 'done' after the last tick of the set-point table. Tool poses are solved on a worker thread, so an FKP recovery never
 stalls the T_s loop, and the rest pose is solved exactly before the start.
 
 Newton seeds come from the theoretical path on /hexa/nominal_path exactly as
@@ -34,7 +33,6 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -113,12 +111,12 @@ class PlantNode(Node):
         self.inbox = Inbox(list(topics.AXES))
         self.latest = {i: None for i in topics.AXES}           # realtime: (tick, value) per axis
         self.late = {i: 0 for i in topics.AXES}                # realtime: ticks stepped without axis i's command
-        self.deadline_missed = {i: 0 for i in topics.AXES}
         self.skipped = 0                                        # realtime: ticks the plant's timer missed
         self._held = {}                                         # realtime: command each axis holds
         self._fkp_jobs = []                                     # realtime: pose batches on the FKP thread
         self.aligned = False                                    # realtime: timer phase set (align_timer)
         self._timed_from = self._timed_to = None                # wall clock of the timed ticks
+        self._last_fix = None                                   # (tick, position, R) last solved
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
@@ -133,14 +131,11 @@ class PlantNode(Node):
         self._status_timer = self.create_timer(STATUS_PERIOD_S, lambda: self._report(), clock=steady)
 
     def _command_subscription(self, i: int, control):
-        events = None
-        if self.realtime:
-            def on_deadline(info, i=i):
-                if self.started and not self.done:      # silence before tick 0 is no missed cycle
-                    self.deadline_missed[i] += int(info.total_count_change)
-            events = SubscriptionEventCallbacks(deadline=on_deadline)
-        return self.create_subscription(JointState, topics.axis_command(i), self._on_command(i), control,
-                                        raw=True, event_callbacks=events)
+        # Missed cycles are counted from the stamps, not from deadline-missed events: taking QoS
+        # events under the EventsExecutor deadlocked a realtime run here (the executor thread,
+        # holding the GIL, blocked in EventHandler.take_data while the middleware's event thread
+        # waited for it), and the stamps say more anyway (which tick, late or absent).
+        return self.create_subscription(JointState, topics.axis_command(i), self._on_command(i), control, raw=True)
 
     # -- start: the table's first lengths and the path's seeds, then the reader gate
     def _on_table(self, msg: JointTrajectory) -> None:
@@ -242,12 +237,27 @@ class PlantNode(Node):
 
     def _publish_poses(self, pending) -> None:
         ks = [k for k, _ in pending]
-        seed_p, seed_R = self._seed(ks)
+        seed_p, seed_R = self._realtime_seeds(ks) if self.realtime else self._seed(ks)
         located = self.core.locate(np.array([s for _, s in pending]), seed_p, seed_R)
+        self._last_fix = (ks[-1], located.position_mm[-1], located.R[-1])
         q = quaternions_from_matrices(located.R)
         for j, k in enumerate(ks):
             self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), located.position_mm[j], q[j],
                                                      conversions.BASE_FRAME))
+
+    def _realtime_seeds(self, ks):
+        """Realtime: the path's poses moved by how far the machine was off the path at the last
+        solved tick. A late or skipped command leaves the machine behind the path, by more than
+        Newton's reach from the path's own pose (every block would then fall back to the ~1 s
+        exact solver); the lag changes slowly, so the shifted pose stays a good start."""
+        seed_p, seed_R = self._seed(ks)
+        if self._last_fix is None:
+            return seed_p, seed_R
+        k0, p0, R0 = self._last_fix
+        path_p, path_R = self._seed([k0])
+        seed_p, seed_R = self._seed(ks)
+        turn = R0 @ path_R[0].T
+        return seed_p + (p0 - path_p[0]), np.einsum('ij,njk->nik', turn, seed_R)
 
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
@@ -338,8 +348,8 @@ class PlantNode(Node):
                 doc.update(ticks_timed=self.n_stepped - self.N - 1,
                            ticking_wall_s=round(self._timed_to - self._timed_from, 6))
             if self.realtime:
-                doc.update(missed_cycles=self.missed_cycles(), deadline_missed=self.deadline_missed,
-                           plant_skipped=self.skipped, ticks_planned=self.n_table_ticks)
+                doc.update(missed_cycles=self.missed_cycles(), plant_skipped=self.skipped,
+                           ticks_planned=self.n_table_ticks)
         else:
             # before tick 0 the launcher's start-up limit applies; after it, the watchdog
             idle = self.progress.idle_s()

@@ -13,8 +13,8 @@
   republishes the current tick while it waits, and every node derives the tick from the
   stamps of its inputs.
 - realtime mode: reliable, transient_local (a reader that matches late still gets the last
-  samples), keep-last REALTIME_DEPTH, with a deadline of one period plus margin: a stream
-  that stays silent longer raises a deadline-missed event, counted as a missed cycle.
+  samples), keep-last REALTIME_DEPTH, with a deadline of one period plus margin (the
+  contract a reader may check; hexa itself counts missed cycles from the stamps).
 """
 from __future__ import annotations
 

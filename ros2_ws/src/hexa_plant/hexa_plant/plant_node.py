@@ -42,7 +42,7 @@ from hexa_plant.actuator import AxisLimits
 from hexa_plant.config import load_machine
 from hexa_plant.errors import ErrorModel
 from hexa_plant.kinematics import quaternions_from_matrices
-from hexa_plant.plant_model import Plant
+from hexa_plant.plant_model import JUMP_MM, Plant
 from hexa_plant.seeds import PathSeeds, seconds_to_ns
 from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import (PLANT_PHASE, WATCHDOG_S, ClockOwner, Inbox, Stopwatch, TickGrid, TickLoop,
@@ -51,6 +51,9 @@ from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 
 STATUS_PERIOD_S = 0.25
+# Realtime FKP continuation: largest leg-length step between solved rows (JUMP_MM is the
+# plant core's continuity limit on the pose; legs move about as much as the tool point).
+BRIDGE_MM = JUMP_MM / 4
 END = 'end'
 FKP_BATCHES = ('block', 'tick')
 
@@ -116,7 +119,8 @@ class PlantNode(Node):
         self._fkp_jobs = []                                     # realtime: pose batches on the FKP thread
         self.aligned = False                                    # realtime: timer phase set (align_timer)
         self._timed_from = self._timed_to = None                # wall clock of the timed ticks
-        self._last_fix = None                                   # (tick, position, R) last solved
+        self.finishing = False                                  # last tick stepped, poses may be pending
+        self._last_lengths = None                               # realtime: lengths of the last solved row
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
@@ -164,6 +168,8 @@ class PlantNode(Node):
             # start, as a machine is homed before it runs, so the run itself tracks from there.
             # (Lock-step does not: it solves its first tick exactly, like hexa sim.)
             self.core.locate(self._initial_lengths[None], *self._seed([0]))
+            self._last_lengths = np.array(self._initial_lengths, dtype=float)
+            self._last_command_tick = 0
             self._fkp_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='hexa_fkp')
 
     def _gate_open(self) -> bool:
@@ -209,14 +215,14 @@ class PlantNode(Node):
             out_R.append(self._seeds[j][1][u])
         return np.array(out_p), np.array(out_R)
 
-    def _move(self, k: int, pos, vel) -> None:
+    def _move(self, k: int, pos, vel, commanded_tick: int | None = None) -> None:
         """Axes and sensors for tick k; the pose follows per block or per tick."""
         motion = self.core.move(pos, vel)
         stamp = self.grid.stamp_ns(k)
         self._pub_js.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.measured_mm[0]))
         self._pub_true.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.sampled_mm[0],
                                                 motion.actual_mm[0]))
-        self._pending.append((k, motion.sampled_mm[0]))
+        self._pending.append((k, motion.sampled_mm[0], k if commanded_tick is None else commanded_tick))
         self.n_stepped += 1
         if self.n_stepped == self.N + 1:
             # the tick rate is timed from here: the first block holds start-up (the exact first pose)
@@ -236,28 +242,44 @@ class PlantNode(Node):
             self._publish_poses(pending)
 
     def _publish_poses(self, pending) -> None:
-        ks = [k for k, _ in pending]
-        seed_p, seed_R = self._realtime_seeds(ks) if self.realtime else self._seed(ks)
-        located = self.core.locate(np.array([s for _, s in pending]), seed_p, seed_R)
-        self._last_fix = (ks[-1], located.position_mm[-1], located.R[-1])
-        q = quaternions_from_matrices(located.R)
+        ks = [k for k, _, _ in pending]
+        lengths = np.array([s for _, s, _ in pending])
+        if self.realtime:
+            position, R = self._track(lengths, [c for _, _, c in pending])
+        else:
+            located = self.core.locate(lengths, *self._seed(ks))
+            position, R = located.position_mm, located.R
+        self.progress.touch()               # an FKP backlog shrinking is progress (watchdog)
+        q = quaternions_from_matrices(R)
         for j, k in enumerate(ks):
-            self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), located.position_mm[j], q[j],
+            self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), position[j], q[j],
                                                      conversions.BASE_FRAME))
 
-    def _realtime_seeds(self, ks):
-        """Realtime: the path's poses moved by how far the machine was off the path at the last
-        solved tick. A late or skipped command leaves the machine behind the path, by more than
-        Newton's reach from the path's own pose (every block would then fall back to the ~1 s
-        exact solver); the lag changes slowly, so the shifted pose stays a good start."""
-        seed_p, seed_R = self._seed(ks)
-        if self._last_fix is None:
-            return seed_p, seed_R
-        k0, p0, R0 = self._last_fix
-        path_p, path_R = self._seed([k0])
-        seed_p, seed_R = self._seed(ks)
-        turn = R0 @ path_R[0].T
-        return seed_p + (p0 - path_p[0]), np.einsum('ij,njk->nik', turn, seed_R)
+    def _track(self, lengths, command_ticks):
+        """Realtime poses of one batch, in one stacked Newton call.
+
+        A machine that late commands have left behind is not at the path's pose of its own
+        tick but about at the pose of the ticks its commands were for: that is its seed. After
+        a stall the axes jump to a command many ticks on, which the plant core would take for
+        another assembly mode and re-solve exactly (~1 s); interpolated leg lengths in between
+        (solved, not published) keep every step within the core's continuity check."""
+        rows, ticks, real = [], [], []
+        prev_l, prev_t = self._last_lengths, self._last_command_tick
+        for target, tick in zip(lengths, command_ticks):
+            n = max(1, int(np.ceil(np.max(np.abs(target - prev_l)) / BRIDGE_MM)))
+            for m in range(1, n):
+                rows.append(prev_l + (target - prev_l) * (m / n))
+                ticks.append(int(round(prev_t + (tick - prev_t) * m / n)))
+            real.append(len(rows))
+            rows.append(target)
+            ticks.append(tick)
+            prev_l, prev_t = target, tick
+        ticks = np.maximum(np.array(ticks), 0)
+        t_s = tick_time_s(ticks // self.N, ticks % self.N, self.p['T_p_s'], self.p['T_s_s'])
+        seed_p, seed_R = self.path_seeds.at(seconds_to_ns(t_s))
+        located = self.core.locate(np.array(rows), seed_p, seed_R)
+        self._last_lengths, self._last_command_tick = prev_l, prev_t
+        return located.position_mm[real], located.R[real]
 
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
@@ -275,7 +297,7 @@ class PlantNode(Node):
         self.clock_owner.publish(k + 1)
 
     def _on_realtime_timer(self) -> None:
-        if not self.started or self.done:
+        if not self.started or self.done or self.finishing:
             return
         if not self.aligned:
             align_timer(self._timer, self.grid.t0_ns, self.grid.T_s_ns, PLANT_PHASE)
@@ -290,9 +312,10 @@ class PlantNode(Node):
             self._finish()
             return
         self.skipped += k - last
-        pos, vel = np.empty(6), np.empty(6)
+        pos, vel, command_ticks = np.empty(6), np.empty(6), []
         for i in topics.AXES:
             got = self.latest[i]
+            command_ticks.append(0 if got is None or got[1] is END else got[0])
             # an axis that has not answered yet, or ended, holds the table's start / its last command
             value = None if got is None else got[1]
             if got is None or got[0] != k:
@@ -301,18 +324,30 @@ class PlantNode(Node):
                 value = self._held.get(i, (self._initial_lengths[i - 1], 0.0))
             self._held[i] = value
             pos[i - 1], vel[i - 1] = value
-        self._move(k, pos, vel)
+        # where the machine is: about the path's pose at the ticks its commands were for
+        self._move(k, pos, vel, commanded_tick=int(round(sum(command_ticks) / len(command_ticks))))
         self.progress.touch()
 
     def _finish(self) -> None:
+        """The last tick is stepped; 'done' once every pose is out. Realtime: the FKP thread may
+        still be working (exact recoveries take ~1 s each), so the status timer keeps reporting
+        'running' with the backlog and sends 'done' when it is empty."""
         self._locate()
-        for job in self._fkp_jobs:          # realtime: every pose is out before 'done'
-            job.result()
         self._timed_to = time.monotonic()
-        self.done = True
+        self.finishing = True
         if self.clock_owner is not None:
             self.clock_owner.finish()
-        self._report(final=True)
+        self._complete_if_posed()
+
+    def _fkp_backlog(self) -> int:
+        return sum(not job.done() for job in self._fkp_jobs)
+
+    def _complete_if_posed(self) -> None:
+        if self.finishing and not self.done and self._fkp_backlog() == 0:
+            for job in self._fkp_jobs:
+                job.result()                # re-raises an FKP thread failure here
+            self.done = True
+            self._report(final=True)
 
     # -- status and watchdog
     def _waiting_for(self) -> list[str]:
@@ -338,6 +373,8 @@ class PlantNode(Node):
     def _report(self, final: bool = False) -> None:
         if not self.started and not self.done and self._gate_open():
             self._start()
+        if not final:
+            self._complete_if_posed()
         if self.done and not final:
             return
         doc = {'node': self.get_name(), 'mode': self.p['mode'], 't0_ns': self.grid.t0_ns,
@@ -357,7 +394,7 @@ class PlantNode(Node):
             tick = self.n_stepped + self.skipped if self.realtime else self.loop.next_tick
             doc.update(state=state, tick=tick, idle_s=round(idle, 3), waiting_for=self._waiting_for())
             if self.started and self.realtime:
-                doc.update(n_ticks_planned=self.n_table_ticks)
+                doc.update(n_ticks_planned=self.n_table_ticks, fkp_backlog=self._fkp_backlog())
         self._pub_status.publish(String(data=json.dumps(doc)))
 
 

@@ -40,8 +40,8 @@ TRACK_ITERATIONS = 4
 NEVER_STOP = -1.0
 #: Smallest stack handed to newton_fkp (see Plant._newton).
 MIN_STACK = NEWTON_SMALL_BATCH + 1
-#: A Newton answer farther than this from its seed (the CAM's pose of the tick) has jumped to
-#: another assembly mode: errors move the tool by microns, other modes are > 100 mm away.
+#: A Newton answer farther than this both from its seed (the CAM's pose of the tick) and from
+#: the previous tick's pose has jumped to another assembly mode (those are > 100 mm away).
 JUMP_MM = 5.0
 JUMP_RAD = 0.05
 
@@ -135,29 +135,39 @@ class Plant:
 
         Seeding from the theoretical pose rather than the previous solution makes every tick
         independent, so a stack of ticks is solved in one vectorized call and gives, row for row,
-        the same bits as one tick at a time. The branch is tracked through the seed: the true
-        pose is within the errors' reach (far under a millimetre) of the CAM's, every other
-        assembly mode over a hundred millimetres away, so a Newton answer that is not converged
-        or lies more than JUMP_MM / JUMP_RAD from its seed has jumped, and is replaced by the
-        exact solver's real solution closest to the previous tick's pose. Unlike a distance to
-        the previous tick, this does not depend on how far the tool moves per tick.
+        the same bits as one tick at a time. Another assembly mode is over a hundred millimetres
+        from the true pose; a Newton answer has jumped to one when it is far (JUMP_MM / JUMP_RAD)
+        from its seed AND from the previous tick's pose — either alone happens without a jump:
+        a servo lagging its set-points puts the machine centimetres behind the CAM's pose, and
+        ticks 10 ms apart at 60 m/min are 10 mm apart. A jumped or unconverged answer is
+        replaced by the exact solver's real solution closest to the previous tick's pose.
         """
         lengths = np.asarray(lengths_mm, dtype=float).reshape(-1, 6)
         seeds_p = np.asarray(seed_position_mm, dtype=float).reshape(-1, 3)
         seeds_R = np.asarray(seed_R, dtype=float).reshape(-1, 3, 3)
         m = lengths.shape[0]
-        res, ok = self._newton(lengths, seeds_p, seeds_R)
-        ok &= ~_far(res.position_mm, res.R, seeds_p, seeds_R)
+        res, converged = self._newton(lengths, seeds_p, seeds_R)
+        off_seed = _far(res.position_mm, res.R, seeds_p, seeds_R)
         out = Located(res.position_mm, res.R, np.full(m, METHOD_TRACK, dtype=np.int8), res.residual_mm)
-        start = 0
+        j = 0
         if self._pose is None:
             self._first_pose(lengths[0], out)
-            start = 1
-        for j in start + np.flatnonzero(~ok[start:]):
-            self.fallbacks += 1
-            reference = self._pose if j == 0 else (out.position_mm[j - 1], out.R[j - 1])
-            self._exact(self.true_machine, lengths[j], reference, out, j, METHOD_RECOVERED)
-        self._pose = (out.position_mm[-1].copy(), out.R[-1].copy())
+            j = 1
+        while j < m:
+            # rows pass as a block while converged and continuous; the first that is not is
+            # recovered, and the check goes on from it (exactly what one tick at a time does)
+            prev_p = np.vstack([self._pose[0][None], out.position_mm[j:m - 1]])
+            prev_R = np.concatenate([self._pose[1][None], out.R[j:m - 1]])
+            jumped = off_seed[j:] & _far(out.position_mm[j:], out.R[j:], prev_p, prev_R)
+            bad = np.flatnonzero(~converged[j:] | jumped)
+            stop = j + (bad[0] if bad.size else m - j)
+            if stop > j:
+                self._pose = (out.position_mm[stop - 1].copy(), out.R[stop - 1].copy())
+            if stop < m:
+                self.fallbacks += 1
+                self._exact(self.true_machine, lengths[stop], self._pose, out, stop, METHOD_RECOVERED)
+                self._pose = (out.position_mm[stop].copy(), out.R[stop].copy())
+            j = stop + 1
         return out
 
     def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):
@@ -178,6 +188,7 @@ class Plant:
             out.method[0] = METHOD_EXACT
         else:
             self._exact(self.true_machine, lengths, self._start, out, 0, METHOD_EXACT)
+        self._pose = (out.position_mm[0].copy(), out.R[0].copy())
 
     def _newton(self, lengths, seed_p, seed_R):
         """A fixed number of Newton steps for every row, so no row leaves the batch early, and

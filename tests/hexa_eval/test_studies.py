@@ -4,6 +4,8 @@ import dataclasses
 import json
 
 import numpy as np
+from pathlib import Path
+
 import pytest
 
 from hexa_eval.budget import BudgetError, error_budget, source_alone
@@ -16,16 +18,7 @@ from hexa_eval.sweep import Engine, read_table
 from hexa_plant.errors import SOURCES, ErrorModel
 
 OFF = ErrorModel.off()
-TEST_LINE = """\
-name: test-line
-units: mm
-feed_m_min: 30
-accel_m_s2: 20
-orientation: {type: constant, axis: [0, 0, 1]}
-start: [500, 20, 1200]
-segments:
-  - line: {to: [700, 20, 1200]}
-"""
+TEST_LINE = (Path(__file__).parent / 'test_line.yaml').read_text()
 PNG = b'\x89PNG\r\n\x1a\n'
 
 

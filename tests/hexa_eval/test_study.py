@@ -18,16 +18,7 @@ from hexa_plant.errors import ErrorModel
 
 OFF = ErrorModel.off()
 SHORT_LINE = str(Path(__file__).resolve().parents[1] / 'ros' / 'short_line.yaml')
-TEST_LINE = """\
-name: test-line
-units: mm
-feed_m_min: 30
-accel_m_s2: 20
-orientation: {type: constant, axis: [0, 0, 1]}
-start: [500, 20, 1200]
-segments:
-  - line: {to: [700, 20, 1200]}
-"""
+TEST_LINE = (Path(__file__).parent / 'test_line.yaml').read_text()
 
 
 @pytest.fixture(scope='module')

@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+from pathlib import Path
+
 import pytest
 
 from hexa_eval.cli import EXIT_USAGE, main
@@ -13,16 +15,7 @@ from hexa_eval.study import Case
 from hexa_eval.sweep import read_table
 from hexa_plant.errors import ErrorModel
 
-TEST_LINE = """\
-name: test-line
-units: mm
-feed_m_min: 30
-accel_m_s2: 20
-orientation: {type: constant, axis: [0, 0, 1]}
-start: [500, 20, 1200]
-segments:
-  - line: {to: [700, 20, 1200]}
-"""
+TEST_LINE = (Path(__file__).parent / 'test_line.yaml').read_text()
 # every error source on except those drawn at the first tick: one exact FKP for every seed
 NO_FIRST_TICK_DRAWS = ['--set', 'sensor_max_mm=0', '--set', 'oa_max_mm=0', '--set', 'cb_max_mm=0']
 

@@ -40,9 +40,12 @@ def ament_index():
 
 
 def timed_run(config, tmp: Path, **kw):
-    from hexa_eval.graph import run_graph
+    from hexa_eval.graph import GraphError, run_graph
     t0 = time.perf_counter()
-    r = run_graph(config, **kw)
+    try:
+        r = run_graph(config, **kw)
+    except GraphError as exc:          # recorded, not hidden: the other figures still count
+        return {'error': str(exc), 'run_wall_s': round(time.perf_counter() - t0, 2)}
     d = r.to_dict()
     return {'ticks': d['ticks_timed'] + 1, 'ticks_per_s': round(d['ticks_per_s'], 1),
             'real_time_factor': round(d['real_time_factor'], 4), 'run_wall_s': round(time.perf_counter() - t0, 2),
@@ -127,14 +130,14 @@ def main():
             lock[f'{kind}_with_recorder'] = timed_run(paper, tmp, composed=composed, bag_dir=tmp / f'{kind}-bag')
     out['lockstep'] = lock
     out['lockstep_targets'] = {'composed_rtf_min': 1.0, 'multi_process_rtf_min': 0.5,
-                               'composed_met': lock['composed']['real_time_factor'] >= 1.0,
-                               'multi_process_met': lock['multi_process']['real_time_factor'] >= 0.5}
+                               'composed_met': lock['composed'].get('real_time_factor', 0) >= 1.0,
+                               'multi_process_met': lock['multi_process'].get('real_time_factor', 0) >= 0.5}
     rt = {}
     for composed in (True, False):
         rt['composed' if composed else 'multi_process'] = timed_run(paper, tmp, composed=composed, mode='realtime')
     out['realtime_T_s_1ms'] = rt
     out['realtime_target'] = {'composed_missed_share_max': 0.01,
-                              'composed_met': rt['composed']['missed_cycle_share'] < 0.01}
+                              'composed_met': rt['composed'].get('missed_cycle_share', 1.0) < 0.01}
     if not args.quick:      # where the composed graph keeps up with the wall clock
         out['realtime_composed_by_T_s_ms'] = {
             f'{ts * 1e3:g}': timed_run(paper.replace(T_s_s=ts), tmp, composed=True, mode='realtime')

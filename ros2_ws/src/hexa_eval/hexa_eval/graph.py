@@ -357,7 +357,9 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
                 raise GraphError(f'{s.name}: {exc}') from None
             nodes.append(node)
             executor.add_node(node)
-        if mode == 'lockstep':
+        if mode == 'lockstep' and executor_name != 'multi':
+            # one /clock subscription drives every clock, and with it every node's clock-jump
+            # callbacks (TickTimer): only where callbacks never run in parallel
             share_sim_time(nodes)
 
         def spin():

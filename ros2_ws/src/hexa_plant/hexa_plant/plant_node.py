@@ -54,6 +54,8 @@ STATUS_PERIOD_S = 0.25
 # Realtime FKP continuation: largest leg-length step between solved rows (JUMP_MM is the
 # plant core's continuity limit on the pose; legs move about as much as the tool point).
 BRIDGE_MM = JUMP_MM / 4
+# Realtime: how long the FKP thread may work through its backlog after the last tick without a batch out.
+FKP_BACKLOG_LIMIT_S = 60.0
 END = 'end'
 FKP_BATCHES = ('block', 'tick')
 
@@ -390,7 +392,10 @@ class PlantNode(Node):
         else:
             # before tick 0 the launcher's start-up limit applies; after it, the watchdog
             idle = self.progress.idle_s()
-            state = ('stalled' if idle > self.p['watchdog_s'] else 'running') if self.started else 'waiting'
+            # realtime: after the last tick the FKP thread may still be solving (an exact recovery
+            # takes ~1 s); that gets a longer limit than a tick does
+            limit = FKP_BACKLOG_LIMIT_S if self.finishing and self._fkp_backlog() else self.p['watchdog_s']
+            state = ('stalled' if idle > limit else 'running') if self.started else 'waiting'
             tick = self.n_stepped + self.skipped if self.realtime else self.loop.next_tick
             doc.update(state=state, tick=tick, idle_s=round(idle, 3), waiting_for=self._waiting_for())
             if self.started and self.realtime:

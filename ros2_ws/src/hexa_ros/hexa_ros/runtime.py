@@ -63,6 +63,8 @@ def share_sim_time(nodes) -> int:
     other node's clock (rclpy's TimeSource.attach_clock) and the others drop their
     subscriptions; the nodes' use_sim_time stays true. Returns the subscriptions removed.
     rclpy keeps the TimeSource private (Node._time_source): without it nothing is shared.
+    The clocks' jump callbacks then run in the first node's callbacks: single-threaded
+    executors only.
     """
     sources = [(n, getattr(n, '_time_source', None)) for n in nodes]
     sources = [(n, ts) for n, ts in sources if ts is not None and ts.ros_time_is_active]

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hexa_eval.metrics import (
-    POLY_SEARCH_WINDOW, MetricsError, Summary, TickErrors, polyline_deviation, summarize, tick_errors,
+    POLY_SEARCH_WINDOW, WINDOW_CHUNK_ROWS, MetricsError, Summary, TickErrors, _nearest_in_window,
+    polyline_deviation, summarize, tick_errors,
 )
 
 FEED_MM_S = 500.0          # 30 m/min
@@ -246,6 +247,22 @@ def test_polyline_deviation_matches_brute_force_near_a_smooth_path(seed):
     guess = np.clip(seg + rng.integers(-15, 16, 400), 0, m - 1)                   # within ±20
     assert_allclose(polyline_deviation(pts, poly, guess), oracle, atol=1e-10)
     assert_allclose(polyline_deviation(pts, poly, guess, method="window"), oracle, atol=1e-10)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 60), n=st.integers(0, 3 * WINDOW_CHUNK_ROWS),
+       window=st.integers(1, 30))
+def test_window_search_is_the_argmin_over_the_clipped_index_window(seed, m, n, window):
+    # The definition of §4.6, written out: candidates guess-w..guess+w clipped to the polyline,
+    # the nearest one, the first of equals. Coarse coordinates make ties (and clipped repeats) common.
+    rng = np.random.default_rng(seed)
+    poly = rng.integers(-3, 4, (m, 3)).astype(float)
+    pts = rng.integers(-3, 4, (n, 3)).astype(float)
+    guess = rng.integers(0, m, n)
+    cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)
+    d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
+    expected = cand[np.arange(n), np.argmin(d2, axis=1)]
+    assert np.array_equal(_nearest_in_window(pts, poly, guess, window), expected)
 
 
 def test_a_guess_beyond_the_window_misses_the_nearest_point():

@@ -97,3 +97,19 @@ def test_quaternion_round_trip():
     q = quaternions_from_matrices(R)
     assert (q[:, 3] >= 0).all()
     assert_allclose(matrices_from_quaternions(q), R, atol=1e-15)
+
+
+def test_quaternions_are_scipys_bit_for_bit_in_every_branch():
+    # The vectorized conversion replaces Rotation.from_matrix (per-matrix loop): random rotations,
+    # tiny ones (trace branch) and half turns about each axis (each diagonal branch, w = 0).
+    rng = np.random.default_rng(4)
+    R = np.concatenate([Rotation.random(5000, random_state=rng).as_matrix(),
+                        Rotation.from_rotvec(rng.normal(0, 1e-6, (50, 3))).as_matrix(),
+                        np.diag([1.0, -1.0, -1.0])[None], np.diag([-1.0, 1.0, -1.0])[None],
+                        np.diag([-1.0, -1.0, 1.0])[None], np.eye(3)[None]])
+    expected = Rotation.from_matrix(R).as_quat()
+    expected = np.where(expected[:, 3:4] < 0, -expected, expected)
+    q = quaternions_from_matrices(R)
+    assert np.array_equal(q, expected)
+    # a pose converts to the same bits alone as inside the stack (the plant relies on it)
+    assert np.array_equal(quaternions_from_matrices(R[17]), q[17:18])

@@ -890,6 +890,11 @@ class Task:
     def closest(self, points_mm, t_s):
         """Closest point of the nominal curve to each point, searched on the segment active at t and its
         two neighbours: (distance_mm (n,), time_s (n,), segment (n,))."""
+        best, best_seg, best_u = self._closest_local(points_mm, t_s)
+        return best, self.time_at(best_seg, best_u), best_seg
+
+    def _closest_local(self, points_mm, t_s):
+        """(distance_mm, segment, local time u) of the closest nominal point (see closest)."""
         p = np.asarray(points_mm, dtype=float).reshape(-1, 3)
         t = np.broadcast_to(np.asarray(t_s, dtype=float).reshape(-1), (p.shape[0],))
         i, u, _, _ = self.locate(t)
@@ -909,11 +914,12 @@ class Task:
                 best[idx] = dist[better]
                 best_seg[idx] = k
                 best_u[idx] = uk[better]
-        return best, self.time_at(best_seg, best_u), best_seg
+        return best, best_seg, best_u
 
     def deviation(self, points_mm, t_s) -> np.ndarray:
         """Distance (mm, (n,)) of each point to the nominal curve (paper §4.3, eq. 45)."""
-        return self.closest(points_mm, t_s)[0]
+        # The distance needs no task time: skip inverting the feed ramps (a third of the cost).
+        return self._closest_local(points_mm, t_s)[0]
 
     def closest_time(self, points_mm, t_guess_s) -> np.ndarray:
         """Time of the nominal point closest to each point (minimiser of G(t), eq. 44)."""

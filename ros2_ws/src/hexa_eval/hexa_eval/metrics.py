@@ -83,6 +83,37 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.n
     return np.linalg.norm(p - foot, axis=1), s
 
 
+#: Rows per chunk of the window search: its (rows, 2w+1) temporaries then stay in cache and come
+#: back from the heap each chunk, rather than being fresh page-faulting mappings (> 2x slower).
+WINDOW_CHUNK_ROWS = 512
+
+
+def _nearest_in_window(pts: np.ndarray, poly: np.ndarray, guess: np.ndarray, window: int) -> np.ndarray:
+    """Index of the polyline point nearest to each point among guess-window ... guess+window,
+    clipped to the polyline (the first of equals, as argmin).
+
+    The candidates of a point are 2w+1 consecutive polyline points: a row of the table of
+    sliding windows over the polyline padded with copies of its end points (exactly what
+    clipping the indices gives), so they are gathered a row at a time."""
+    m = len(poly)
+    span = 2 * window + 1
+    tables = [np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(
+        np.pad(poly[:, k], window, mode="edge"), span)) for k in range(3)]     # (m, 2w+1) each
+    nearest = np.empty(len(pts), dtype=np.intp)
+    for s in range(0, len(pts), WINDOW_CHUNK_ROWS):
+        e = min(len(pts), s + WINDOW_CHUNK_ROWS)
+        g = guess[s:e]
+        # Coordinate by coordinate: a sum over a last axis of length 3 is ~8x slower in numpy.
+        d2 = np.zeros((e - s, span))
+        for k in range(3):
+            d = np.take(tables[k], g, axis=0)
+            d -= pts[s:e, k, None]
+            d *= d
+            d2 += d
+        nearest[s:e] = g + np.argmin(d2, axis=1)
+    return np.clip(nearest - window, 0, m - 1)
+
+
 def polyline_deviation(points_mm: Any, poly_mm: Any, nearest_index_guess: Any = None,
                        window: int = POLY_SEARCH_WINDOW, *, method: str = "paper") -> np.ndarray:
     """Deviation (mm, (n,)) of points from the theoretical polyline (paper §4.5-4.6).
@@ -118,14 +149,17 @@ def polyline_deviation(points_mm: Any, poly_mm: Any, nearest_index_guess: Any = 
         k = min(2 * int(window) + 1, m)
         _, cand = cKDTree(poly).query(pts, k=k)
         cand = np.asarray(cand, dtype=np.intp).reshape(n, k)
+        if method == "paper":
+            d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
+            cand = cand[np.arange(n), np.argmin(d2, axis=1)][:, None]             # (n, 1): P_n
     else:
         guess = np.asarray(nearest_index_guess)
         if guess.shape != (n,) or (n and not np.issubdtype(guess.dtype, np.integer)):
             raise _fail("nearest_index_guess", f"expected ({n},) integers, got {guess.shape} {guess.dtype}")
-        cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)  # (n, 2w+1)
-    if method == "paper":
-        d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
-        cand = cand[np.arange(n), np.argmin(d2, axis=1)][:, None]                 # (n, 1): P_n
+        if method == "paper":
+            cand = _nearest_in_window(pts, poly, guess, int(window))[:, None]    # (n, 1): P_n
+        else:
+            cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)  # (n, 2w+1)
     # Intervals before and after every candidate: (n, c) each, flattened for the kernel.
     c = cand.shape[1]
     vert = cand.reshape(-1)

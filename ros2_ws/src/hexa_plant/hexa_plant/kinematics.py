@@ -45,20 +45,41 @@ def _pose(position_mm, rotation):
     return p, R
 
 
+def _rotate(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R v_k for every pose: (n, 3, 3) x (k, 3) -> (n, k, 3).
+
+    Written out per component: einsum over a contraction of length 3 is ~4x slower, and the
+    explicit sum rounds the same whatever the stack size (BLAS matmul does not)."""
+    out = np.empty((R.shape[0], v.shape[0], 3))
+    for i in range(3):
+        out[:, :, i] = R[:, i, 0, None] * v[:, 0] + R[:, i, 1, None] * v[:, 1] + R[:, i, 2, None] * v[:, 2]
+    return out
+
+
+def _norm3(x: np.ndarray) -> np.ndarray:
+    """Euclidean norm over a last axis of length 3 (np.linalg.norm's reduction is slower there)."""
+    return np.sqrt(x[..., 0] ** 2 + x[..., 1] ** 2 + x[..., 2] ** 2)
+
+
+def _dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
+
+
 def platform_points(machine: Machine, position_mm, rotation) -> np.ndarray:
     """B_i in the base frame, (n, 6, 3) (eq. 1)."""
     p, R = _pose(position_mm, rotation)
-    return p[:, None, :] + np.einsum('nij,kj->nki', R, machine.platform_mm)
+    return p[:, None, :] + _rotate(R, np.asarray(machine.platform_mm, dtype=float))
 
 
 def leg_vectors(machine: Machine, position_mm, rotation) -> np.ndarray:
     """Vectors A_i -> B_i in the base frame, (n, 6, 3) (eq. 2)."""
-    return platform_points(machine, position_mm, rotation) - machine.base_mm
+    p, R = _pose(position_mm, rotation)
+    return _rotate(R, np.asarray(machine.platform_mm, dtype=float)) + (p[:, None, :] - machine.base_mm)
 
 
 def ikp(machine: Machine, position_mm, rotation) -> np.ndarray:
     """Leg lengths (n, 6) in mm (eq. 3)."""
-    return np.linalg.norm(leg_vectors(machine, position_mm, rotation), axis=-1)
+    return _norm3(leg_vectors(machine, position_mm, rotation))
 
 
 def ikp_jacobian(machine: Machine, position_mm, rotation) -> np.ndarray:
@@ -67,9 +88,9 @@ def ikp_jacobian(machine: Machine, position_mm, rotation) -> np.ndarray:
     Follows from l_dot_i = n_i . (v + omega x R b_i).
     """
     p, R = _pose(position_mm, rotation)
-    rb = np.einsum('nij,kj->nki', R, machine.platform_mm)
-    legs = p[:, None, :] + rb - machine.base_mm
-    unit = legs / np.linalg.norm(legs, axis=-1, keepdims=True)
+    rb = _rotate(R, np.asarray(machine.platform_mm, dtype=float))
+    legs = rb + (p[:, None, :] - machine.base_mm)
+    unit = legs / _norm3(legs)[..., None]
     return np.concatenate([unit, np.cross(rb, unit)], axis=-1)
 
 
@@ -84,19 +105,19 @@ def leg_rates(machine: Machine, position_mm, rotation, velocity_mm_s, omega_rad_
     n = p.shape[0]
     v = np.broadcast_to(np.asarray(velocity_mm_s, dtype=float).reshape(-1, 3), (n, 3))
     w = np.broadcast_to(np.asarray(omega_rad_s, dtype=float).reshape(-1, 3), (n, 3))
-    rb = np.einsum('nij,kj->nki', R, machine.platform_mm)
-    legs = p[:, None, :] + rb - machine.base_mm
-    length = np.linalg.norm(legs, axis=-1)
+    rb = _rotate(R, np.asarray(machine.platform_mm, dtype=float))
+    legs = rb + (p[:, None, :] - machine.base_mm)
+    length = _norm3(legs)
     w_rb = np.cross(w[:, None, :], rb)
     dlegs = v[:, None, :] + w_rb
-    ldot = np.einsum('nki,nki->nk', legs, dlegs) / length
+    ldot = _dot3(legs, dlegs) / length
     if accel_mm_s2 is None and alpha_rad_s2 is None:
         return ldot, None
     a = np.broadcast_to(np.asarray(0.0 if accel_mm_s2 is None else accel_mm_s2, dtype=float).reshape(-1, 3), (n, 3))
     al = np.broadcast_to(np.asarray(0.0 if alpha_rad_s2 is None else alpha_rad_s2, dtype=float).reshape(-1, 3),
                          (n, 3))
     ddlegs = a[:, None, :] + np.cross(al[:, None, :], rb) + np.cross(w[:, None, :], w_rb)
-    lddot = (np.einsum('nki,nki->nk', dlegs, dlegs) + np.einsum('nki,nki->nk', legs, ddlegs) - ldot**2) / length
+    lddot = (_dot3(dlegs, dlegs) + _dot3(legs, ddlegs) - ldot**2) / length
     return ldot, lddot
 
 
@@ -108,15 +129,40 @@ def joint_angles(machine: Machine, position_mm, rotation):
     """
     p, R = _pose(position_mm, rotation)
     legs = leg_vectors(machine, p, R)
-    unit = legs / np.linalg.norm(legs, axis=-1, keepdims=True)
+    unit = legs / _norm3(legs)[..., None]
     base = np.arccos(np.clip(unit[..., 2], -1.0, 1.0))
     plat = np.arccos(np.clip(np.einsum('nki,ni->nk', unit, R[:, :, 2]), -1.0, 1.0))
     return base, plat
 
 
 def quaternions_from_matrices(R) -> np.ndarray:
-    """(n, 4) unit quaternions (x, y, z, w), w >= 0: what geometry_msgs/Pose carries."""
-    q = Rotation.from_matrix(np.asarray(R, dtype=float).reshape(-1, 3, 3)).as_quat()
+    """(n, 4) unit quaternions (x, y, z, w), w >= 0: what geometry_msgs/Pose carries.
+
+    Scipy's Rotation.from_matrix algorithm (of the four candidate forms, the one built on the
+    largest of trace and diagonal, so no small divisor), vectorized over the stack: it loops per
+    matrix, ~6x slower on the plant's thousands of poses. Rows are independent, so a pose
+    converts to the same bits alone or in a stack. Tests compare it with scipy."""
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    n = R.shape[0]
+    d = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    trace = d[:, 0] + d[:, 1] + d[:, 2]
+    choice = np.argmax(np.column_stack([d, trace]), axis=1)
+    q = np.empty((n, 4))
+    rows = np.flatnonzero(choice == 3)
+    Rr = R[rows]
+    q[rows, 0] = Rr[:, 2, 1] - Rr[:, 1, 2]
+    q[rows, 1] = Rr[:, 0, 2] - Rr[:, 2, 0]
+    q[rows, 2] = Rr[:, 1, 0] - Rr[:, 0, 1]
+    q[rows, 3] = 1.0 + trace[rows]
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        rows = np.flatnonzero(choice == i)
+        Rr = R[rows]
+        q[rows, i] = 1.0 - trace[rows] + 2.0 * Rr[:, i, i]
+        q[rows, j] = Rr[:, j, i] + Rr[:, i, j]
+        q[rows, k] = Rr[:, k, i] + Rr[:, i, k]
+        q[rows, 3] = Rr[:, k, j] - Rr[:, j, k]
+    q /= np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2 + q[:, 3] ** 2)[:, None]
     return np.where(q[:, 3:4] < 0, -q, q)
 
 

@@ -147,13 +147,13 @@ def _sampled_chord_error(task: Task, ta, tb, pa, pb):
     return np.maximum(err, _vertex_chord_error(task, ta, tb, pa, pb))
 
 
-def _chord_errors(task: Task, t: np.ndarray, pos: np.ndarray):
-    """Chord error of each interval [t_k, t_k+1] and, for circular-arc intervals, how many equal pieces
-    bring it within E_c (0 where unknown: bisect)."""
-    ta, tb = t[:-1], t[1:]
-    pa, pb = pos[:-1], pos[1:]
-    seg_a, ua, _, _ = task.locate(ta)
-    seg_b, ub, _, _ = task.locate(tb)
+def _chord_errors(task: Task, sample):
+    """Chord error of each interval [t_k, t_k+1] of a TaskSample and, for circular-arc intervals, how many
+    equal pieces bring it within E_c (0 where unknown: bisect)."""
+    ta, tb = sample.t_s[:-1], sample.t_s[1:]
+    pa, pb = sample.position_mm[:-1], sample.position_mm[1:]
+    seg_a, ua = sample.segment[:-1], sample.u[:-1]
+    seg_b, ub = sample.segment[1:], sample.u[1:]
     err = np.zeros(ta.shape[0])
     exact = np.zeros(ta.shape[0], dtype=bool)
     same = seg_a == seg_b
@@ -201,8 +201,8 @@ def theoretical_path(task: Task, T_c_s: float | None = None, chord_mm: float | N
     E_c = _positive(task.chord_mm if chord_mm is None else chord_mm, 'chord_mm')
     t = _first_digitization(task.duration_s, T_c)
     for _ in range(CHORD_MAX_PASSES):
-        pos = task.evaluate(t).position_mm
-        err, seg_a, ua, ub, same = _chord_errors(task, t, pos)
+        sample = task.evaluate(t)      # also the result, when no interval needs cutting
+        err, seg_a, ua, ub, same = _chord_errors(task, sample)
         bad = np.flatnonzero(err > E_c)
         if bad.size == 0:
             break
@@ -217,7 +217,6 @@ def theoretical_path(task: Task, T_c_s: float | None = None, chord_mm: float | N
     else:
         raise TaskError(f'{task.source}: theoretical path: chord error {E_c * 1000:g} um not reached after '
                         f'{CHORD_MAX_PASSES} refinement passes')
-    sample = task.evaluate(t)
     return TheoreticalPath(t, sample.position_mm, sample.R, T_c, E_c)
 
 

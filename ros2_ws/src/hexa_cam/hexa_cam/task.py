@@ -667,26 +667,34 @@ def _smoothstep_integral(x):
 
 
 def _warp(tm: _Timing, i: np.ndarray, tau: np.ndarray):
-    """Local time u, u' and u'' of segment i at time tau after its start (arrays)."""
+    """Local time u, u' and u'' of segment i at time tau after its start (arrays).
+
+    Cruise everywhere first, then the ramp formulas on the rows inside a ramp only (most rows of
+    a long task cruise)."""
     Ta, Tc, Td = tm.ramp_in[i], tm.cruise[i], tm.ramp_out[i]
-    r0, rp, r1 = tm.r_in[i], tm.r_peak[i], tm.r_out[i]
+    rp = tm.r_peak[i]
+    u = tm.u_in[i] + rp * (tau - Ta)
+    ud = rp.copy()
+    udd = np.zeros(np.shape(tau))
     in_ramp = tau < Ta
-    out_ramp = (tau > Ta + Tc) & (Td > 0.0)
-    # ramp in, forwards from u = 0
-    x = np.where(in_ramp, tau / np.where(Ta > 0, Ta, 1.0), 0.0)
-    u_a = Ta * (r0 * x + (rp - r0) * _smoothstep_integral(x))
-    ud_a = r0 + (rp - r0) * _smoothstep(x)
-    udd_a = (rp - r0) / np.where(Ta > 0, Ta, 1.0) * _smoothstep_slope(x)
-    # ramp out, backwards from u = tau_i so that every segment ends exactly at its end
-    y = np.where(out_ramp, np.clip((tau - Ta - Tc) / np.where(Td > 0, Td, 1.0), 0.0, 1.0), 0.0)
-    u_d = tm.tau[i] - Td * (rp * (1.0 - y) + (r1 - rp) * (0.5 - _smoothstep_integral(y)))
-    ud_d = rp + (r1 - rp) * _smoothstep(y)
-    udd_d = (r1 - rp) / np.where(Td > 0, Td, 1.0) * _smoothstep_slope(y)
-    # cruise
-    u_c = tm.u_in[i] + rp * (tau - Ta)
-    u = np.where(in_ramp, u_a, np.where(out_ramp, u_d, u_c))
-    ud = np.where(in_ramp, ud_a, np.where(out_ramp, ud_d, rp))
-    udd = np.where(in_ramp, udd_a, np.where(out_ramp, udd_d, 0.0))
+    a = np.flatnonzero(in_ramp)
+    if a.size:
+        # ramp in, forwards from u = 0
+        Ta_a, r0, rp_a = Ta[a], tm.r_in[i[a]], rp[a]
+        safe = np.where(Ta_a > 0, Ta_a, 1.0)
+        x = tau[a] / safe
+        u[a] = Ta_a * (r0 * x + (rp_a - r0) * _smoothstep_integral(x))
+        ud[a] = r0 + (rp_a - r0) * _smoothstep(x)
+        udd[a] = (rp_a - r0) / safe * _smoothstep_slope(x)
+    d = np.flatnonzero((tau > Ta + Tc) & (Td > 0.0) & ~in_ramp)
+    if d.size:
+        # ramp out, backwards from u = tau_i so that every segment ends exactly at its end
+        Ta_d, Tc_d, Td_d, r1, rp_d = Ta[d], Tc[d], Td[d], tm.r_out[i[d]], rp[d]
+        safe = np.where(Td_d > 0, Td_d, 1.0)
+        y = np.clip((tau[d] - Ta_d - Tc_d) / safe, 0.0, 1.0)
+        u[d] = tm.tau[i[d]] - Td_d * (rp_d * (1.0 - y) + (r1 - rp_d) * (0.5 - _smoothstep_integral(y)))
+        ud[d] = rp_d + (r1 - rp_d) * _smoothstep(y)
+        udd[d] = (r1 - rp_d) / safe * _smoothstep_slope(y)
     return np.clip(u, 0.0, tm.tau[i]), ud, udd
 
 
@@ -893,11 +901,14 @@ class Task:
         best, best_seg, best_u = self._closest_local(points_mm, t_s)
         return best, self.time_at(best_seg, best_u), best_seg
 
-    def _closest_local(self, points_mm, t_s):
+    def _closest_local(self, points_mm, t_s, sample=None):
         """(distance_mm, segment, local time u) of the closest nominal point (see closest)."""
         p = np.asarray(points_mm, dtype=float).reshape(-1, 3)
-        t = np.broadcast_to(np.asarray(t_s, dtype=float).reshape(-1), (p.shape[0],))
-        i, u, _, _ = self.locate(t)
+        if sample is not None and sample.t_s.shape == (p.shape[0],) and np.array_equal(sample.t_s, t_s):
+            i, u = sample.segment, sample.u
+        else:
+            t = np.broadcast_to(np.asarray(t_s, dtype=float).reshape(-1), (p.shape[0],))
+            i, u, _, _ = self.locate(t)
         n_seg = len(self.segments)
         best = np.full(p.shape[0], np.inf)
         best_seg = i.copy()
@@ -916,10 +927,11 @@ class Task:
                 best_u[idx] = uk[better]
         return best, best_seg, best_u
 
-    def deviation(self, points_mm, t_s) -> np.ndarray:
-        """Distance (mm, (n,)) of each point to the nominal curve (paper §4.3, eq. 45)."""
+    def deviation(self, points_mm, t_s, sample: TaskSample | None = None) -> np.ndarray:
+        """Distance (mm, (n,)) of each point to the nominal curve (paper §4.3, eq. 45). ``sample``:
+        this task's evaluate(t_s), if the caller has it (saves locating t_s again)."""
         # The distance needs no task time: skip inverting the feed ramps (a third of the cost).
-        return self._closest_local(points_mm, t_s)[0]
+        return self._closest_local(points_mm, t_s, sample)[0]
 
     def closest_time(self, points_mm, t_guess_s) -> np.ndarray:
         """Time of the nominal point closest to each point (minimiser of G(t), eq. 44)."""

@@ -203,7 +203,7 @@ def evaluate(prep: Prepared, ticks: Ticks) -> tuple[TickErrors, Summary]:
     th_lengths = ikp(prep.machine, th.position_mm, th.R)
     errors = tick_errors(ticks.t_s, ticks.position_mm, R_sim[:, :, 2], th.position_mm, th.velocity_mm_s,
                          th.R[:, :, 2], ticks.sampled_mm, th_lengths,
-                         deviation_mm=prep.task.deviation(ticks.position_mm, ticks.t_s),
+                         deviation_mm=prep.task.deviation(ticks.position_mm, ticks.t_s, th),
                          polyline=prep.theoretical)
     cutting = np.asarray(prep.task.cutting)[th.segment]
     return errors, summarize(cutting_rows(errors, cutting), prep.config.tolerance_um)

@@ -54,6 +54,12 @@ class Machine:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
+    @functools.cached_property
+    def joint_radius_mm(self) -> float:
+        """Mean distance |C B_i| of the platform joints from the tool point (mm): the FKP's weight of
+        a rotation against a translation. Cached: the arrays are read-only."""
+        return float(np.mean(np.linalg.norm(self.platform_mm, axis=1)))
+
     def perturbed(self, rng: np.random.Generator, oa_max_mm: float, cb_max_mm: float) -> 'Machine':
         """The true machine: every joint coordinate moved by uniform(-max, +max) (paper §4.9, §5.1).
 

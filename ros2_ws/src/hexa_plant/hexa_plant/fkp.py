@@ -120,7 +120,8 @@ def rotation_weight_mm(machine) -> float:
     A rotation by a small angle about C moves the platform joints by about this times the angle,
     so position and orientation differences are compared as joint displacements.
     """
-    return float(np.mean(np.linalg.norm(machine.platform_mm, axis=1)))
+    radius = getattr(machine, "joint_radius_mm", None)    # a Machine caches it; duck types compute it
+    return radius if radius is not None else float(np.mean(np.linalg.norm(machine.platform_mm, axis=1)))
 
 
 def pose_distance(machine, position_mm, R, reference_position_mm, reference_R) -> np.ndarray:
@@ -183,7 +184,10 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
         e = min(n, s + NEWTON_BLOCK)
         (position[s:e], R[s:e], converged[s:e], iterations[s:e], residual[s:e],
          condition[s:e]) = _newton_block(machine, lengths[s:e], p0[s:e], R0[s:e], tol_mm, max_iter)
-    jumped = (np.linalg.norm(position - p0, axis=1) > jump_mm) | (rotation_angle(R, R0) > jump_rad)
+    if math.isinf(jump_mm) and math.isinf(jump_rad):
+        jumped = np.zeros(n, dtype=bool)            # the caller judges jumps itself (the plant does)
+    else:
+        jumped = (np.linalg.norm(position - p0, axis=1) > jump_mm) | (rotation_angle(R, R0) > jump_rad)
     return FkpResult(position, R, converged, iterations, residual, jumped, condition)
 
 

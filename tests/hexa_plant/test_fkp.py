@@ -11,7 +11,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
-from hexa_plant import fkp
+from hexa_plant import fkp, newton_kernel
 from hexa_plant.config import Machine, load_machine
 from hexa_plant.fkp import (DEDUPLICATE_MM, JACOBIAN_COND_MAX, JUMP_MM, JUMP_RAD, NEWTON_TOL_MM, ExactSolver,
                             FkpError, FkpSolver, NewtonSolver, Pose, exact_fkp, get_solver, newton_fkp,
@@ -41,11 +41,15 @@ def _perturb(rng, p, R, mm, deg):
 
 # -- rotation helpers against scipy ------------------------------------------------------------
 
-def test_exp_so3_matches_scipy_including_tiny_angles():
+def test_rotation_step_matches_scipy_including_tiny_angles():
+    # the kernel's R <- exp([w]x) R, both branches of Rodrigues' coefficients (Taylor below 1e-4 rad)
     rng = np.random.default_rng(0)
     w = np.concatenate([rng.normal(size=(50, 3)), rng.normal(size=(50, 3)) * 1e-6, np.zeros((1, 3))])
-    E = np.transpose(fkp._exp_so3(np.ascontiguousarray(w.T)), (2, 0, 1))
-    assert_allclose(E, Rotation.from_rotvec(w).as_matrix(), atol=2e-15)
+    R = Rotation.random(len(w), random_state=rng).as_matrix()
+    out = np.empty((3, 3))
+    for k in range(len(w)):
+        newton_kernel._rotation_step(*w[k], R[k], out)
+        assert_allclose(out, Rotation.from_rotvec(w[k]).as_matrix() @ R[k], atol=4e-15)
 
 
 def test_rotation_angle_matches_scipy():
@@ -90,8 +94,8 @@ def test_newton_accepts_single_problem_and_broadcast_seed(paper):
     assert again.converged.all() and (again.iterations == 1).all()
 
 
-def test_single_problem_path_matches_the_batched_kernel(paper):
-    # n <= NEWTON_SMALL_BATCH runs plain small-array code; larger n the structure-of-arrays kernel.
+def test_a_problem_alone_gives_the_bits_it_gives_inside_a_stack(paper):
+    # the plant solves one tick at a time in the graph and whole runs at once in hexa sim
     rng = np.random.default_rng(9)
     n = 60
     p, R = _random_poses(rng, n)
@@ -99,15 +103,12 @@ def test_single_problem_path_matches_the_batched_kernel(paper):
     lengths[7] = 40.0                                       # one impossible problem
     seed_p, seed_R = _perturb(rng, p, R, mm=5.0, deg=3.0)
     batch = newton_fkp(paper, lengths, seed_p, seed_R)
-    assert n > fkp.NEWTON_SMALL_BATCH
     for k in range(n):
         one = newton_fkp(paper, lengths[k], seed_p[k], seed_R[k])
         assert one.converged[0] == batch.converged[k] == (k != 7)
         assert one.iterations[0] == batch.iterations[k]
-        if k != 7:
-            assert_allclose(one.position_mm[0], batch.position_mm[k], atol=1e-11)
-            assert_allclose(one.R[0], batch.R[k], atol=1e-14)
-            assert_allclose(one.condition[0], batch.condition[k], rtol=1e-6)
+        for field in ('position_mm', 'R', 'residual_mm', 'condition'):
+            assert np.array_equal(getattr(one, field)[0], getattr(batch, field)[k], equal_nan=True), (k, field)
 
 
 def test_newton_reports_impossible_lengths_per_problem(paper):

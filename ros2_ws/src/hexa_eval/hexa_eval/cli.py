@@ -14,8 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hexa_ros.allocator import tune_allocator
-
 EXIT_USAGE = 2
 
 ORIENTATION_HELP = ('orientation as a rotation vector rx ry rz in radians (axis times angle, base frame; '
@@ -246,7 +244,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    tune_allocator()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -52,11 +52,6 @@ DIVERGED_MM = 1e6
 EXACT_RESIDUAL_MAX_MM = 1e-9
 DEDUPLICATE_MM = 1e-6
 REFINE_MAX_ITER = 50
-# Batches are solved in blocks of this many problems (the working set stays in cache: 1.5x faster
-# than one block of 100,000); up to NEWTON_SMALL_BATCH problems go one by one through small-array
-# code (a tracking step: ~5x less per-call overhead than the blocked kernel).
-NEWTON_BLOCK = 4096
-NEWTON_SMALL_BATCH = 4
 
 # Fixed probe vectors for the inverse-norm estimate: solved alongside the Newton step for free.
 _PROBES = np.random.default_rng(20240611).standard_normal((6, 2))
@@ -83,30 +78,6 @@ class Pose:
 
 
 # -- rotation helpers --------------------------------------------------------------------------
-
-def _exp_so3(w: np.ndarray) -> np.ndarray:
-    """Rodrigues, exp([w]x) = cos(t) I + sin(t)/t [w]x + (1 - cos(t))/t^2 w w^T, for w (3, m) -> (3, 3, m)."""
-    theta2 = w[0] ** 2 + w[1] ** 2 + w[2] ** 2
-    theta = np.sqrt(theta2)
-    small = theta < 1e-4
-    safe = np.where(small, 1.0, theta)
-    # Taylor series below 1e-4 rad: truncation < theta^4/120, below double precision.
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    c = 1.0 - b * theta2                                    # cos(theta)
-    E = b * w[:, None, :] * w[None, :, :]
-    aw = a * w
-    E[0, 0] += c
-    E[1, 1] += c
-    E[2, 2] += c
-    E[0, 1] -= aw[2]
-    E[1, 0] += aw[2]
-    E[0, 2] += aw[1]
-    E[2, 0] -= aw[1]
-    E[1, 2] -= aw[0]
-    E[2, 1] += aw[0]
-    return E
-
 
 def rotation_angle(R1, R2) -> np.ndarray:
     """Angle (rad) of R1 R2^T, accurate at small angles: ||R1 - R2||_F = 2 sqrt(2) sin(angle / 2)."""
@@ -160,8 +131,12 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
     Unknowns per step are (dC, dtheta), R <- exp([dtheta]x) R, so R stays a rotation. The
     Jacobian row of leg i is [n_i, (R b_i) x n_i] (n_i the unit leg vector); its rotation columns
     are divided by r = rotation_weight_mm so that the condition number is dimensionless. Each
-    problem stops on its own; the others carry on (active-set compaction).
+    problem stops on its own. The iteration is compiled (hexa_plant.newton_kernel): a problem
+    gives the same bits alone as inside a stack of any size.
     """
+    # numba's import costs ~0.3 s: processes that never solve the FKP do not pay it
+    from hexa_plant import newton_kernel
+
     lengths, p0, R0 = _as_batch(lengths_mm, seed_position_mm, seed_R)
     n = lengths.shape[0]
     position = np.empty((n, 3))
@@ -170,202 +145,16 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
     iterations = np.zeros(n, dtype=np.int64)
     residual = np.empty(n)
     condition = np.empty(n)
-    if n <= NEWTON_SMALL_BATCH:
-        # A tracking step solves one problem: plain small-array code, a fraction of the per-call
-        # overhead of the structure-of-arrays kernel.
-        b = np.asarray(machine.platform_mm, dtype=float)
-        A = np.asarray(machine.base_mm, dtype=float)
-        r = rotation_weight_mm(machine)
-        for k in range(n):
-            (position[k], R[k], converged[k], iterations[k], residual[k],
-             condition[k]) = _newton_one(b, A, r, lengths[k], p0[k], R0[k], tol_mm, max_iter)
-    # Blocks small enough for the working set (~30 arrays of 6 x block doubles) to stay in cache.
-    for s in range(0, n if n > NEWTON_SMALL_BATCH else 0, NEWTON_BLOCK):
-        e = min(n, s + NEWTON_BLOCK)
-        (position[s:e], R[s:e], converged[s:e], iterations[s:e], residual[s:e],
-         condition[s:e]) = _newton_block(machine, lengths[s:e], p0[s:e], R0[s:e], tol_mm, max_iter)
+    newton_kernel.solve(np.ascontiguousarray(machine.platform_mm, dtype=float),
+                        np.ascontiguousarray(machine.base_mm, dtype=float), rotation_weight_mm(machine),
+                        np.ascontiguousarray(lengths), np.ascontiguousarray(p0), np.ascontiguousarray(R0),
+                        _PROBES, float(tol_mm), int(max_iter), JACOBIAN_COND_MAX, MAX_STEP_MM, MAX_STEP_RAD,
+                        DIVERGED_MM, position, R, converged, iterations, residual, condition)
     if math.isinf(jump_mm) and math.isinf(jump_rad):
         jumped = np.zeros(n, dtype=bool)            # the caller judges jumps itself (the plant does)
     else:
         jumped = (np.linalg.norm(position - p0, axis=1) > jump_mm) | (rotation_angle(R, R0) > jump_rad)
     return FkpResult(position, R, converged, iterations, residual, jumped, condition)
-
-
-def _newton_one(b, A, r, lengths, p0, R0, tol_mm, max_iter):
-    """The iteration of _newton_block for a single problem, with (6, 3) arrays."""
-    p = np.array(p0, dtype=float)
-    R = np.array(R0, dtype=float)
-    cond, res, it = np.inf, np.inf, 0
-    J = np.empty((6, 6))
-    rhs = np.empty((6, 1 + _PROBES.shape[1]))
-    rhs[:, 1:] = _PROBES
-    for it in range(max_iter + 1):
-        rb = b @ R.T                                                # R b_i, (6, 3)
-        legs = rb + (p - A)
-        norm = np.sqrt(np.einsum("ki,ki->k", legs, legs))
-        f = norm - lengths
-        res = float(np.max(np.abs(f)))
-        if not (res < np.inf) or float(np.max(np.abs(p))) > DIVERGED_MM:
-            break
-        if it > 0 and res <= tol_mm:
-            return p, _polar(R), bool(cond <= JACOBIAN_COND_MAX), it, res, cond
-        if it == max_iter:
-            break
-        unit = legs / norm[:, None]
-        J[:, :3] = unit
-        J[:, 3] = (rb[:, 1] * unit[:, 2] - rb[:, 2] * unit[:, 1]) / r
-        J[:, 4] = (rb[:, 2] * unit[:, 0] - rb[:, 0] * unit[:, 2]) / r
-        J[:, 5] = (rb[:, 0] * unit[:, 1] - rb[:, 1] * unit[:, 0]) / r
-        G = J.T @ J
-        rhs[:, 0] = -(J.T @ f)
-        try:
-            sol = np.linalg.solve(G, rhs)
-            cond = float(np.sqrt(np.trace(G) * np.sqrt(np.max(np.sum(sol[:, 1:] ** 2, axis=0)))))
-        except np.linalg.LinAlgError:
-            cond = np.inf
-        if not cond < np.inf:
-            cond = np.inf
-            continue                        # singular: stays put, then fails on its condition
-        dp, dth = sol[:3, 0], sol[3:, 0] / r
-        np_, nth = math.sqrt(dp @ dp), math.sqrt(dth @ dth)
-        scale = min(1.0, MAX_STEP_MM / np_ if np_ > 0 else 1.0, MAX_STEP_RAD / nth if nth > 0 else 1.0)
-        p = p + scale * dp
-        R = _exp_so3_one(scale * dth) @ R
-    return p, _polar(R), False, it, res, cond
-
-
-def _exp_so3_one(w: np.ndarray) -> np.ndarray:
-    """_exp_so3 for one rotation vector (3,) with scalar math."""
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-8:
-        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
-    else:
-        t = math.sqrt(t2)
-        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
-    c = 1.0 - b * t2
-    return np.array([[c + b * x * x, b * x * y - a * z, b * x * z + a * y],
-                     [b * x * y + a * z, c + b * y * y, b * y * z - a * x],
-                     [b * x * z - a * y, b * y * z + a * x, c + b * z * z]])
-
-
-def _polar(R: np.ndarray) -> np.ndarray:
-    """One Newton-Schulz step towards the nearest rotation (removes rounding drift)."""
-    return 1.5 * R - 0.5 * R @ R.T @ R
-
-
-def _newton_block(machine, lengths, p0, R0, tol_mm, max_iter):
-    n = lengths.shape[0]
-    b = np.asarray(machine.platform_mm, dtype=float)
-    A = np.asarray(machine.base_mm, dtype=float).T[:, :, None]    # (3, 6, 1)
-    r = rotation_weight_mm(machine)
-
-    # Structure of arrays: the problem index is the last, contiguous axis, so every step is a
-    # handful of long vector operations.
-    position = np.array(p0.T, order="C")                             # (3, n), own copy
-    R = np.array(np.transpose(R0, (1, 2, 0)), order="C")             # (3, 3, n)
-    converged = np.zeros(n, dtype=bool)
-    iterations = np.full(n, max_iter, dtype=np.int64)
-    residual = np.full(n, np.inf)
-    condition = np.full(n, np.inf)
-
-    active = np.arange(n)
-    p_a, R_a, l_a = position, R, np.ascontiguousarray(lengths.T)    # (3, m), (3, 3, m), (6, m)
-    cond_a = None
-    for it in range(max_iter + 1):
-        # einsum, not matmul: BLAS rounds a column differently with the stack size, and the
-        # plant needs a tick solved alone and inside a stack to give the same bits.
-        rb = np.einsum("kj,ijm->ikm", b, R_a, optimize=False)       # R b_i: (3, 6, m)
-        legs = rb + p_a[:, None, :] - A
-        norm = np.sqrt(legs[0] ** 2 + legs[1] ** 2 + legs[2] ** 2)  # (6, m)
-        f = norm - l_a
-        res = np.max(np.abs(f), axis=0)
-        residual[active] = res
-        bad = ~np.isfinite(res) | (np.max(np.abs(p_a), axis=0) > DIVERGED_MM)
-        if it == 0:
-            # Even a seed already on the solution takes one step: the condition number comes from
-            # that step's solve (taken at a point within tol of the answer).
-            done = np.zeros_like(bad)
-        else:
-            at_tol = res <= tol_mm
-            done = at_tol & (cond_a <= JACOBIAN_COND_MAX)
-            bad |= at_tol & ~done          # on a (near-)singular solution: not trusted
-        finished = done | bad
-        if np.any(finished):
-            idx = active[finished]
-            position[:, idx] = p_a[:, finished]
-            R[:, :, idx] = R_a[:, :, finished]
-            converged[idx] = done[finished]
-            iterations[idx] = it
-            keep = ~finished
-            active, p_a, R_a, l_a = active[keep], p_a[:, keep], R_a[:, :, keep], l_a[:, keep]
-            rb, legs, norm, f = rb[:, :, keep], legs[:, :, keep], norm[:, keep], f[:, keep]
-        if active.size == 0 or it == max_iter:
-            break
-        m = active.size
-        unit = legs / norm
-        J = np.empty((6, 6, m))                                     # (column, leg, problem)
-        J[0:3] = unit
-        J[3] = (rb[1] * unit[2] - rb[2] * unit[1]) / r
-        J[4] = (rb[2] * unit[0] - rb[0] * unit[2]) / r
-        J[5] = (rb[0] * unit[1] - rb[1] * unit[0]) / r
-        # Normal equations [J^T J | -J^T f | probes]: symmetric positive definite, so elimination
-        # needs no pivoting (pivot search and row swaps cost more than the rest of the step).
-        system = np.empty((6, 7 + _PROBES.shape[1], m))
-        system[:, :6] = np.einsum("ikm,jkm->ijm", J, J)
-        system[:, 6] = -np.einsum("ikm,km->im", J, f)
-        system[:, 7:] = _PROBES[:, :, None]
-        j_norm2 = system[0, 0] + system[1, 1] + system[2, 2] + system[3, 3] + system[4, 4] + system[5, 5]
-        sol = _solve_spd6(system)                                   # (6, 1 + probes, m)
-        # ||J^-1||^2 = ||(J^T J)^-1|| ~ max over the probes of ||(J^T J)^-1 z|| / ||z||.
-        with np.errstate(invalid="ignore"):
-            cond_a = np.sqrt(j_norm2 * np.max(np.sum(sol[:, 1:] ** 2, axis=0), axis=0) ** 0.5)
-        cond_a[~np.isfinite(cond_a)] = np.inf
-        condition[active] = cond_a
-        step = sol[:, 0]
-        step[:, ~np.isfinite(cond_a)] = 0.0     # singular: stays put, then fails on its condition
-        dp, dth = step[0:3], step[3:6] / r
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.minimum(1.0, np.minimum(MAX_STEP_MM / np.sqrt(np.sum(dp ** 2, axis=0)),
-                                               MAX_STEP_RAD / np.sqrt(np.sum(dth ** 2, axis=0))))
-        scale[~np.isfinite(scale)] = 1.0   # zero step
-        p_a = p_a + scale * dp
-        R_a = _compose(_exp_so3(scale * dth), R_a)
-
-    if active.size:            # hit max_iter
-        position[:, active] = p_a
-        R[:, :, active] = R_a
-    # One polar (Newton-Schulz) step removes rounding drift when poses are reused as seeds for
-    # millions of ticks.
-    R = 1.5 * R - 0.5 * _compose(R, _compose(np.swapaxes(R, 0, 1), R))
-    return position.T, np.transpose(R, (2, 0, 1)), converged, iterations, residual, condition
-
-
-def _solve_spd6(system: np.ndarray) -> np.ndarray:
-    """Gaussian elimination without pivoting on (6, 6 + k, m): [G | rhs] per problem -> x (6, k, m).
-
-    G symmetric positive definite (no pivoting needed, no growth). Vectorized over the problems
-    (last axis): several times faster than np.linalg.solve on a stack of 6x6 matrices, whose
-    per-matrix LAPACK call dominates. A singular G gives inf/nan, caught by the caller's condition
-    test. Overwrites system.
-    """
-    M = system
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for k in range(5):
-            factor = M[k + 1:, k] / M[k, k]
-            M[k + 1:, k + 1:] -= factor[:, None, :] * M[k, None, k + 1:]
-        x = np.empty((6, M.shape[1] - 6, M.shape[2]))
-        for k in range(5, -1, -1):
-            acc = M[k, 6:].copy()
-            for j in range(k + 1, 6):
-                acc -= M[k, j] * x[j]
-            x[k] = acc / M[k, k]
-    return x
-
-
-def _compose(E: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """E @ R for (3, 3, m) stacks in structure-of-arrays layout."""
-    return np.einsum("ikm,kjm->ijm", E, R, optimize=False)
 
 
 # -- exact solver ------------------------------------------------------------------------------

@@ -21,7 +21,6 @@ random streams), which is what lets the node graph and the in-process runner agr
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,8 +28,7 @@ import numpy as np
 from hexa_plant.actuator import AxisLimits, AxisModel
 from hexa_plant.config import Machine
 from hexa_plant.errors import ErrorDraws, ErrorModel, quantize
-from hexa_plant.fkp import (JACOBIAN_COND_MAX, NEWTON_SMALL_BATCH, NEWTON_TOL_MM, FkpResult, exact_fkp,
-                            newton_fkp)
+from hexa_plant.fkp import JACOBIAN_COND_MAX, NEWTON_TOL_MM, exact_fkp, newton_fkp
 
 #: Newton steps per tick when the FKP error source is off. Seeds are the CAM's pose of the
 #: same tick, within the errors' reach (< 1 mm) of the answer: three steps reach double
@@ -38,8 +36,6 @@ from hexa_plant.fkp import (JACOBIAN_COND_MAX, NEWTON_SMALL_BATCH, NEWTON_TOL_MM
 TRACK_ITERATIONS = 4
 #: Tolerance that no residual meets: every row takes exactly its budget of steps.
 NEVER_STOP = -1.0
-#: Smallest stack handed to newton_fkp (see Plant._newton).
-MIN_STACK = NEWTON_SMALL_BATCH + 1
 #: A Newton answer farther than this both from its seed (the CAM's pose of the tick) and from
 #: the previous tick's pose has jumped to another assembly mode (those are > 100 mm away).
 JUMP_MM = 5.0
@@ -191,22 +187,13 @@ class Plant:
         self._pose = (out.position_mm[0].copy(), out.R[0].copy())
 
     def _newton(self, lengths, seed_p, seed_R):
-        """A fixed number of Newton steps for every row, so no row leaves the batch early, and
-        always through newton_fkp's stacked kernel: its single-problem path (and numpy for a
-        stack of one) rounds differently. Short stacks are padded with copies of their last row."""
-        m = lengths.shape[0]
-        if m < MIN_STACK:
-            pad = MIN_STACK - m
-            lengths, seed_p, seed_R = (np.concatenate([a, np.repeat(a[-1:], pad, axis=0)])
-                                       for a in (lengths, seed_p, seed_R))
+        """A fixed number of Newton steps for every row (the same whatever the stack: newton_fkp
+        solves each problem by the same compiled code)."""
         res = newton_fkp(self.true_machine, lengths, seed_p, seed_R, tol_mm=NEVER_STOP,
                          max_iter=self.errors.fkp_iterations or TRACK_ITERATIONS, jump_mm=np.inf, jump_rad=np.inf)
         ok = np.isfinite(res.residual_mm) & (res.condition <= JACOBIAN_COND_MAX)
         if not self.errors.fkp_iterations:
             ok &= res.residual_mm <= NEWTON_TOL_MM
-        if lengths.shape[0] != m:
-            res = FkpResult(*(getattr(res, f.name)[:m] for f in dataclasses.fields(res)))
-            ok = ok[:m]
         return res, ok
 
     @staticmethod

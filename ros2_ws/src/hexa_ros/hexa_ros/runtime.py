@@ -26,7 +26,6 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from hexa_ros.allocator import tune_allocator
 from hexa_ros.env import apply_loopback_defaults
 from hexa_ros.params import ParameterError
 
@@ -130,7 +129,6 @@ def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> 
     factory(context=...) builds the node; ParameterError becomes one line on stderr.
     """
     apply_loopback_defaults()
-    tune_allocator()
     argv = sys.argv if argv is None else argv
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()

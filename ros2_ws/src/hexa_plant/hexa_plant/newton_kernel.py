@@ -1,0 +1,174 @@
+"""The compiled Newton iteration of hexa_plant.fkp.newton_fkp: one problem at a time, any count.
+
+numpy spends a tracking step on per-operation overhead (~150 array operations, each a few
+microseconds, for one pose) or, on stacks of thousands, on memory traffic of a dozen
+(6, 6, n) temporaries. Compiled with numba, a problem is ~1,400 floating-point operations in
+registers and cache. Problems are independent and solved by the same scalar code, so a pose
+gives the same bits alone and inside a stack of any size; no fast-math (no reassociation, no
+contraction into FMA) so the order of every sum is the one written here. error_model='numpy':
+a division by zero gives inf/NaN as in numpy (a singular problem), not ZeroDivisionError.
+
+Unknowns per step are (dC, dtheta), R <- exp([dtheta]x) R. The Jacobian row of leg i is
+[n_i, (R b_i) x n_i / r] (n_i the unit leg vector, r the joint radius so that the condition
+number is dimensionless). The normal equations [J^T J | -J^T f | probes] are symmetric positive
+definite: Gaussian elimination without pivoting. The probes give an estimate of ||(J^T J)^-1||.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Taylor series of Rodrigues' coefficients below this angle (rad): truncation < theta^4 / 120.
+SMALL_ANGLE_RAD = 1e-4
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _rotation_step(w0, w1, w2, R, out):
+    """out = exp([w]x) @ R for one rotation vector w and a (3, 3) R."""
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    t = math.sqrt(t2)
+    if t < SMALL_ANGLE_RAD:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+    else:
+        a = math.sin(t) / t
+        b = (1.0 - math.cos(t)) / (t * t)
+    c = 1.0 - b * t2
+    E00, E01, E02 = c + b * w0 * w0, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1
+    E10, E11, E12 = b * w1 * w0 + a * w2, c + b * w1 * w1, b * w1 * w2 - a * w0
+    E20, E21, E22 = b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, c + b * w2 * w2
+    for j in range(3):
+        r0, r1, r2 = R[0, j], R[1, j], R[2, j]
+        out[0, j] = E00 * r0 + E01 * r1 + E02 * r2
+        out[1, j] = E10 * r0 + E11 * r1 + E12 * r2
+        out[2, j] = E20 * r0 + E21 * r1 + E22 * r2
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def solve(b, A, r, lengths, p0, R0, probes, tol_mm, max_iter, cond_max, max_step_mm, max_step_rad,
+          diverged_mm, position, R_out, converged, iterations, residual, condition):
+    """Newton for every row of lengths (n, 6) from seeds p0 (n, 3), R0 (n, 3, 3); writes the outputs.
+
+    A row stops when every leg is matched to tol_mm after at least one step (converged if the
+    condition number is <= cond_max, not trusted otherwise), when it diverges or turns non-finite,
+    or after max_iter steps. Rotations get one Newton-Schulz polar step at the end.
+    """
+    n = lengths.shape[0]
+    k_probes = probes.shape[1]
+    legs = np.empty((6, 3))
+    rb = np.empty((6, 3))
+    f = np.empty(6)
+    J = np.empty((6, 6))
+    M = np.empty((6, 7 + k_probes))
+    x = np.empty((6, 1 + k_probes))
+    p = np.empty(3)
+    Rc = np.empty((3, 3))
+    Rn = np.empty((3, 3))
+    for q in range(n):
+        for i in range(3):
+            p[i] = p0[q, i]
+            for j in range(3):
+                Rc[i, j] = R0[q, i, j]
+        cond = np.inf
+        ok = False
+        its = max_iter
+        res = np.inf
+        for it in range(max_iter + 1):
+            res = 0.0
+            finite = True
+            for k in range(6):
+                for i in range(3):
+                    rb[k, i] = Rc[i, 0] * b[k, 0] + Rc[i, 1] * b[k, 1] + Rc[i, 2] * b[k, 2]
+                    legs[k, i] = rb[k, i] + (p[i] - A[k, i])
+                norm = math.sqrt(legs[k, 0] * legs[k, 0] + legs[k, 1] * legs[k, 1] + legs[k, 2] * legs[k, 2])
+                f[k] = norm - lengths[q, k]
+                if not math.isfinite(f[k]):
+                    finite = False
+                elif abs(f[k]) > res:
+                    res = abs(f[k])
+                for i in range(3):
+                    J[k, i] = legs[k, i] / norm
+            if not finite:
+                res = np.inf
+            if not finite or max(abs(p[0]), abs(p[1]), abs(p[2])) > diverged_mm:
+                its = it
+                break
+            if it > 0 and res <= tol_mm:
+                ok = cond <= cond_max       # on a (near-)singular solution: not trusted
+                its = it
+                break
+            if it == max_iter:
+                break
+            for k in range(6):               # rotation columns: (R b_k) x n_k / r
+                J[k, 3] = (rb[k, 1] * J[k, 2] - rb[k, 2] * J[k, 1]) / r
+                J[k, 4] = (rb[k, 2] * J[k, 0] - rb[k, 0] * J[k, 2]) / r
+                J[k, 5] = (rb[k, 0] * J[k, 1] - rb[k, 1] * J[k, 0]) / r
+            trace = 0.0
+            for i in range(6):
+                for j in range(i, 6):
+                    s = 0.0
+                    for k in range(6):
+                        s += J[k, i] * J[k, j]
+                    M[i, j] = s
+                    M[j, i] = s
+                trace += M[i, i]
+                s = 0.0
+                for k in range(6):
+                    s += J[k, i] * f[k]
+                M[i, 6] = -s
+                for c in range(k_probes):
+                    M[i, 7 + c] = probes[i, c]
+            # elimination without pivoting, then back substitution for the 1 + k_probes columns
+            for k in range(5):
+                for i in range(k + 1, 6):
+                    factor = M[i, k] / M[k, k]
+                    for j in range(k + 1, 7 + k_probes):
+                        M[i, j] -= factor * M[k, j]
+            for k in range(5, -1, -1):
+                for c in range(1 + k_probes):
+                    acc = M[k, 6 + c]
+                    for j in range(k + 1, 6):
+                        acc -= M[k, j] * x[j, c]
+                    x[k, c] = acc / M[k, k]
+            # ||J^-1||^2 = ||(J^T J)^-1|| ~ max over the probes of ||(J^T J)^-1 z|| (||z|| = 1)
+            worst = 0.0
+            for c in range(1, 1 + k_probes):
+                s = 0.0
+                for i in range(6):
+                    s += x[i, c] * x[i, c]
+                if math.isnan(s) or s > worst:      # a NaN stays: singular, caught below
+                    worst = s
+            cond = math.sqrt(trace * math.sqrt(worst))
+            if not math.isfinite(cond):
+                cond = np.inf
+                continue                    # singular: stays put, then fails on its condition
+            d0, d1, d2 = x[0, 0], x[1, 0], x[2, 0]
+            w0, w1, w2 = x[3, 0] / r, x[4, 0] / r, x[5, 0] / r
+            scale = 1.0
+            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            if dn > 0.0 and max_step_mm / dn < scale:
+                scale = max_step_mm / dn
+            if wn > 0.0 and max_step_rad / wn < scale:
+                scale = max_step_rad / wn
+            p[0] += scale * d0
+            p[1] += scale * d1
+            p[2] += scale * d2
+            _rotation_step(scale * w0, scale * w1, scale * w2, Rc, Rn)
+            Rc[:, :] = Rn
+        converged[q] = ok
+        iterations[q] = its
+        residual[q] = res
+        condition[q] = cond
+        for i in range(3):
+            position[q, i] = p[i]
+        # one Newton-Schulz step towards the nearest rotation: removes rounding drift
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    t = Rc[0, k] * Rc[0, j] + Rc[1, k] * Rc[1, j] + Rc[2, k] * Rc[2, j]   # (R^T R)[k, j]
+                    s += Rc[i, k] * t
+                R_out[q, i, j] = 1.5 * Rc[i, j] - 0.5 * s

@@ -107,7 +107,7 @@ def _vertex_chord_error(task: Task, ta, tb, pa, pb):
     owner = np.repeat(np.arange(m), count)
     if owner.size:
         offset = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)
-        xj = task.evaluate(starts[first[owner] + offset]).position_mm
+        xj = task.junction_positions_mm[first[owner] + offset]
         np.maximum.at(err, owner, _chord_distance(xj, pa[owner], pb[owner]))
     return err
 

@@ -815,6 +815,11 @@ class Task:
         self.duration_s = timing.duration_s
         self.length_mm = float(sum(s.length_mm for s in self.segments))
 
+    @functools.cached_property
+    def junction_positions_mm(self) -> np.ndarray:
+        """Where each segment meets the next, (n_segments - 1, 3) (the task is immutable: cached)."""
+        return self.evaluate(self.start_times_s[1:]).position_mm
+
     # -- aliases used across the project
     @property
     def feeds(self) -> np.ndarray:
@@ -909,23 +914,30 @@ class Task:
         else:
             t = np.broadcast_to(np.asarray(t_s, dtype=float).reshape(-1), (p.shape[0],))
             i, u, _, _ = self.locate(t)
-        n_seg = len(self.segments)
-        best = np.full(p.shape[0], np.inf)
-        best_seg = i.copy()
-        best_u = u.copy()
-        for offset in (0, -1, 1):
+        n, n_seg = p.shape[0], len(self.segments)
+        # Candidates per point, in the order ties are decided: its own segment, the one before
+        # (searched from its end), the one after (from its start). One distance call per segment
+        # for all the points that need it, whichever their slot.
+        rows, slots, segs, guesses = [], [], [], []
+        for slot, offset in enumerate((0, -1, 1)):
             j = i + offset
             valid = np.flatnonzero((j >= 0) & (j < n_seg))
-            for k, part in groups(j[valid]):
-                m = valid[part]
-                guess = u[m] if offset == 0 else np.full(m.size, 0.0 if offset > 0 else self._timing.tau[k])
-                dist, uk = self.segments[k].distance(p[m], guess)
-                better = dist < best[m]
-                idx = m[better]
-                best[idx] = dist[better]
-                best_seg[idx] = k
-                best_u[idx] = uk[better]
-        return best, best_seg, best_u
+            rows.append(valid)
+            slots.append(np.full(valid.size, slot))
+            segs.append(j[valid])
+            guesses.append(u[valid] if offset == 0 else
+                           (np.zeros(valid.size) if offset > 0 else self._timing.tau[j[valid]]))
+        rows, slots, segs, guesses = (np.concatenate(a) for a in (rows, slots, segs, guesses))
+        dist = np.full((n, 3), np.inf)
+        local = np.zeros((n, 3))
+        for k, part in groups(segs):
+            r, sl = rows[part], slots[part]
+            dist[r, sl], local[r, sl] = self.segments[k].distance(p[r], guesses[part])
+        dist[np.isnan(dist)] = np.inf          # never chosen (a NaN point stays at inf)
+        choice = np.argmin(dist, axis=1)       # the first of equals: own segment, before, after
+        at = np.arange(n)
+        return dist[at, choice], i + (choice == 2) - (choice == 1), np.where(
+            np.isinf(dist[at, choice]), u, local[at, choice])
 
     def deviation(self, points_mm, t_s, sample: TaskSample | None = None) -> np.ndarray:
         """Distance (mm, (n,)) of each point to the nominal curve (paper §4.3, eq. 45). ``sample``:

@@ -10,8 +10,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hexa_eval.metrics import (
-    POLY_SEARCH_WINDOW, WINDOW_CHUNK_ROWS, MetricsError, Summary, TickErrors, _nearest_in_window,
-    polyline_deviation, summarize, tick_errors,
+    POLY_SEARCH_WINDOW, MetricsError, Summary, TickErrors, polyline_deviation, summarize, tick_errors,
 )
 
 FEED_MM_S = 500.0          # 30 m/min
@@ -249,20 +248,28 @@ def test_polyline_deviation_matches_brute_force_near_a_smooth_path(seed):
     assert_allclose(polyline_deviation(pts, poly, guess, method="window"), oracle, atol=1e-10)
 
 
+def clamped_segment_distance(p, a, b):
+    ab, ap = b - a, p - a
+    ab2 = np.sum(ab * ab, axis=-1)
+    s = np.divide(np.sum(ap * ab, axis=-1), ab2, out=np.zeros_like(ab2), where=ab2 > 0)
+    return np.linalg.norm(ap - np.clip(s, 0, 1)[..., None] * ab, axis=-1)
+
+
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 60), n=st.integers(0, 3 * WINDOW_CHUNK_ROWS),
-       window=st.integers(1, 30))
-def test_window_search_is_the_argmin_over_the_clipped_index_window(seed, m, n, window):
-    # The definition of §4.6, written out: candidates guess-w..guess+w clipped to the polyline,
-    # the nearest one, the first of equals. Coarse coordinates make ties (and clipped repeats) common.
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 60), n=st.integers(0, 300), window=st.integers(1, 30))
+def test_paper_method_is_the_definition_of_section_4_6_written_out(seed, m, n, window):
+    # Candidates guess-w..guess+w clipped to the polyline, the nearest (first of equals), then the
+    # nearer of the intervals before and after it. Coarse coordinates make ties (and clipped
+    # repeats) common, so the choice of vertex is tested, not only the distance.
     rng = np.random.default_rng(seed)
     poly = rng.integers(-3, 4, (m, 3)).astype(float)
     pts = rng.integers(-3, 4, (n, 3)).astype(float)
     guess = rng.integers(0, m, n)
     cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)
-    d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
-    expected = cand[np.arange(n), np.argmin(d2, axis=1)]
-    assert np.array_equal(_nearest_in_window(pts, poly, guess, window), expected)
+    v = cand[np.arange(n), np.argmin(np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1), axis=1)]
+    expected = np.minimum(clamped_segment_distance(pts, poly[np.maximum(v - 1, 0)], poly[v]),
+                          clamped_segment_distance(pts, poly[v], poly[np.minimum(v + 1, m - 1)]))
+    assert_allclose(polyline_deviation(pts, poly, guess, window), expected, rtol=0, atol=1e-12)
 
 
 def test_a_guess_beyond_the_window_misses_the_nearest_point():

@@ -68,52 +68,6 @@ def _axis_stack(value: Any, field: str, n: int) -> np.ndarray:
     return _stack(arr, 3, field, n)
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance from points p to segments [a, b] (all (n,3)) and the unclamped parameter s.
-
-    s is the §4.5 'second method' time of eq. 49-50 divided by T_p: the projection of a→p
-    on a→b over ‖ab‖² (the paper's printed sum of components is the dot product). A
-    degenerate segment (a == b, at the ends of the polyline) has s = 0: the distance to a.
-    """
-    ab = b - a
-    ab2 = np.einsum("ij,ij->i", ab, ab)
-    ap = p - a
-    s = np.divide(np.einsum("ij,ij->i", ap, ab), ab2, out=np.zeros_like(ab2), where=ab2 > 0.0)
-    foot = a + np.clip(s, 0.0, 1.0)[:, None] * ab
-    return np.linalg.norm(p - foot, axis=1), s
-
-
-#: Rows per chunk of the window search: its (rows, 2w+1) temporaries then stay in cache and come
-#: back from the heap each chunk, rather than being fresh page-faulting mappings (> 2x slower).
-WINDOW_CHUNK_ROWS = 512
-
-
-def _nearest_in_window(pts: np.ndarray, poly: np.ndarray, guess: np.ndarray, window: int) -> np.ndarray:
-    """Index of the polyline point nearest to each point among guess-window ... guess+window,
-    clipped to the polyline (the first of equals, as argmin).
-
-    The candidates of a point are 2w+1 consecutive polyline points: a row of the table of
-    sliding windows over the polyline padded with copies of its end points (exactly what
-    clipping the indices gives), so they are gathered a row at a time."""
-    m = len(poly)
-    span = 2 * window + 1
-    tables = [np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(
-        np.pad(poly[:, k], window, mode="edge"), span)) for k in range(3)]     # (m, 2w+1) each
-    nearest = np.empty(len(pts), dtype=np.intp)
-    for s in range(0, len(pts), WINDOW_CHUNK_ROWS):
-        e = min(len(pts), s + WINDOW_CHUNK_ROWS)
-        g = guess[s:e]
-        # Coordinate by coordinate: a sum over a last axis of length 3 is ~8x slower in numpy.
-        d2 = np.zeros((e - s, span))
-        for k in range(3):
-            d = np.take(tables[k], g, axis=0)
-            d -= pts[s:e, k, None]
-            d *= d
-            d2 += d
-        nearest[s:e] = g + np.argmin(d2, axis=1)
-    return np.clip(nearest - window, 0, m - 1)
-
-
 def polyline_deviation(points_mm: Any, poly_mm: Any, nearest_index_guess: Any = None,
                        window: int = POLY_SEARCH_WINDOW, *, method: str = "paper") -> np.ndarray:
     """Deviation (mm, (n,)) of points from the theoretical polyline (paper §4.5-4.6).
@@ -138,35 +92,29 @@ def polyline_deviation(points_mm: Any, poly_mm: Any, nearest_index_guess: Any = 
     correction is added: on a curve the result differs from the deviation to the true curve
     by at most E_c.
     """
-    pts = _stack(points_mm, 3, "points_mm", min_rows=0)
-    poly = _stack(poly_mm, 3, "poly_mm", min_rows=1)
+    pts = np.ascontiguousarray(_stack(points_mm, 3, "points_mm", min_rows=0))
+    poly = np.ascontiguousarray(_stack(poly_mm, 3, "poly_mm", min_rows=1))
     n, m = len(pts), len(poly)
     if not isinstance(window, (int, np.integer)) or window < 1:
         raise _fail("window", f"must be a positive integer, got {window!r}")
     if method not in POLY_METHODS:
         raise _fail("method", f"must be one of {', '.join(POLY_METHODS)}, got {method!r}")
+    # numba's import costs ~0.3 s: processes that never measure a polyline do not pay it
+    from hexa_eval import polyline_kernel
+
+    out = np.empty(n)
+    paper = method == "paper"
     if nearest_index_guess is None:
         k = min(2 * int(window) + 1, m)
         _, cand = cKDTree(poly).query(pts, k=k)
-        cand = np.asarray(cand, dtype=np.intp).reshape(n, k)
-        if method == "paper":
-            d2 = np.sum((poly[cand] - pts[:, None, :]) ** 2, axis=-1)
-            cand = cand[np.arange(n), np.argmin(d2, axis=1)][:, None]             # (n, 1): P_n
+        cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(n, k))
+        polyline_kernel.deviation_from_table(pts, poly, cand, paper, out)
     else:
         guess = np.asarray(nearest_index_guess)
         if guess.shape != (n,) or (n and not np.issubdtype(guess.dtype, np.integer)):
             raise _fail("nearest_index_guess", f"expected ({n},) integers, got {guess.shape} {guess.dtype}")
-        if method == "paper":
-            cand = _nearest_in_window(pts, poly, guess, int(window))[:, None]    # (n, 1): P_n
-        else:
-            cand = np.clip(guess[:, None] + np.arange(-window, window + 1), 0, m - 1)  # (n, 2w+1)
-    # Intervals before and after every candidate: (n, c) each, flattened for the kernel.
-    c = cand.shape[1]
-    vert = cand.reshape(-1)
-    rep = np.repeat(pts, c, axis=0)
-    d_before, _ = _segment_distance(rep, poly[np.maximum(vert - 1, 0)], poly[vert])
-    d_after, _ = _segment_distance(rep, poly[vert], poly[np.minimum(vert + 1, m - 1)])
-    return np.minimum(d_before, d_after).reshape(n, c).min(axis=1)
+        polyline_kernel.deviation_in_window(pts, poly, guess.astype(np.int64), int(window), paper, out)
+    return out
 
 
 def _polyline_arrays(polyline: Any) -> tuple[np.ndarray, np.ndarray | None]:

@@ -11,7 +11,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
-from hexa_plant import fkp, newton_kernel
+from hexa_plant import fkp, kernels
 from hexa_plant.config import Machine, load_machine
 from hexa_plant.fkp import (DEDUPLICATE_MM, JACOBIAN_COND_MAX, JUMP_MM, JUMP_RAD, NEWTON_TOL_MM, ExactSolver,
                             FkpError, FkpSolver, NewtonSolver, Pose, exact_fkp, get_solver, newton_fkp,
@@ -48,7 +48,7 @@ def test_rotation_step_matches_scipy_including_tiny_angles():
     R = Rotation.random(len(w), random_state=rng).as_matrix()
     out = np.empty((3, 3))
     for k in range(len(w)):
-        newton_kernel._rotation_step(*w[k], R[k], out)
+        kernels._rotation_step(*w[k], R[k], out)
         assert_allclose(out, Rotation.from_rotvec(w[k]).as_matrix() @ R[k], atol=4e-15)
 
 

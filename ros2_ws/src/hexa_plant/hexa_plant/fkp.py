@@ -131,11 +131,11 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
     Unknowns per step are (dC, dtheta), R <- exp([dtheta]x) R, so R stays a rotation. The
     Jacobian row of leg i is [n_i, (R b_i) x n_i] (n_i the unit leg vector); its rotation columns
     are divided by r = rotation_weight_mm so that the condition number is dimensionless. Each
-    problem stops on its own. The iteration is compiled (hexa_plant.newton_kernel): a problem
+    problem stops on its own. The iteration is compiled (hexa_plant.kernels): a problem
     gives the same bits alone as inside a stack of any size.
     """
     # numba's import costs ~0.3 s: processes that never solve the FKP do not pay it
-    from hexa_plant import newton_kernel
+    from hexa_plant import kernels
 
     lengths, p0, R0 = _as_batch(lengths_mm, seed_position_mm, seed_R)
     n = lengths.shape[0]
@@ -145,7 +145,7 @@ def newton_fkp(machine, lengths_mm, seed_position_mm, seed_R, *, tol_mm: float =
     iterations = np.zeros(n, dtype=np.int64)
     residual = np.empty(n)
     condition = np.empty(n)
-    newton_kernel.solve(np.ascontiguousarray(machine.platform_mm, dtype=float),
+    kernels.newton(np.ascontiguousarray(machine.platform_mm, dtype=float),
                         np.ascontiguousarray(machine.base_mm, dtype=float), rotation_weight_mm(machine),
                         np.ascontiguousarray(lengths), np.ascontiguousarray(p0), np.ascontiguousarray(R0),
                         _PROBES, float(tol_mm), int(max_iter), JACOBIAN_COND_MAX, MAX_STEP_MM, MAX_STEP_RAD,

@@ -1,14 +1,14 @@
-"""The compiled Newton iteration of hexa_plant.fkp.newton_fkp: one problem at a time, any count.
+"""Compiled inner loops of hexa_plant's kinematics: the IKP and the Newton FKP iteration (numba).
 
-numpy spends a tracking step on per-operation overhead (~150 array operations, each a few
-microseconds, for one pose) or, on stacks of thousands, on memory traffic of a dozen
-(6, 6, n) temporaries. Compiled with numba, a problem is ~1,400 floating-point operations in
-registers and cache. Problems are independent and solved by the same scalar code, so a pose
-gives the same bits alone and inside a stack of any size; no fast-math (no reassociation, no
-contraction into FMA) so the order of every sum is the one written here. error_model='numpy':
-a division by zero gives inf/NaN as in numpy (a singular problem), not ZeroDivisionError.
+numpy spends small stacks on per-operation overhead (~150 array operations, each a few
+microseconds, for one Newton step of one pose) and large stacks on memory traffic (a dozen
+(6, 6, n) temporaries). Compiled, a pose is a few hundred floating-point operations in
+registers. Poses are independent and go through the same scalar code, so a pose gives the same
+bits alone and inside a stack of any size; no fast-math (no reassociation, no contraction into
+FMA), so every sum is in the order written. error_model='numpy': a division by zero gives
+inf/NaN as in numpy (a singular problem), not ZeroDivisionError.
 
-Unknowns per step are (dC, dtheta), R <- exp([dtheta]x) R. The Jacobian row of leg i is
+Newton: unknowns per step are (dC, dtheta), R <- exp([dtheta]x) R. The Jacobian row of leg i is
 [n_i, (R b_i) x n_i / r] (n_i the unit leg vector, r the joint radius so that the condition
 number is dimensionless). The normal equations [J^T J | -J^T f | probes] are symmetric positive
 definite: Gaussian elimination without pivoting. The probes give an estimate of ||(J^T J)^-1||.
@@ -47,7 +47,27 @@ def _rotation_step(w0, w1, w2, R, out):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def solve(b, A, r, lengths, p0, R0, probes, tol_mm, max_iter, cond_max, max_step_mm, max_step_rad,
+def _leg_vectors(b, A, p, R, rb, legs):
+    """R b_k and the leg vectors A_k -> B_k = C + R b_k of one pose, (6, 3) each."""
+    for k in range(6):
+        for i in range(3):
+            rb[k, i] = R[i, 0] * b[k, 0] + R[i, 1] * b[k, 1] + R[i, 2] * b[k, 2]
+            legs[k, i] = rb[k, i] + (p[i] - A[k, i])
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def ikp(b, A, position, R, out):
+    """Leg lengths out (n, 6) of poses position (n, 3), R (n, 3, 3)."""
+    rb = np.empty((6, 3))
+    legs = np.empty((6, 3))
+    for q in range(position.shape[0]):
+        _leg_vectors(b, A, position[q], R[q], rb, legs)
+        for k in range(6):
+            out[q, k] = math.sqrt(legs[k, 0] * legs[k, 0] + legs[k, 1] * legs[k, 1] + legs[k, 2] * legs[k, 2])
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def newton(b, A, r, lengths, p0, R0, probes, tol_mm, max_iter, cond_max, max_step_mm, max_step_rad,
           diverged_mm, position, R_out, converged, iterations, residual, condition):
     """Newton for every row of lengths (n, 6) from seeds p0 (n, 3), R0 (n, 3, 3); writes the outputs.
 
@@ -78,10 +98,8 @@ def solve(b, A, r, lengths, p0, R0, probes, tol_mm, max_iter, cond_max, max_step
         for it in range(max_iter + 1):
             res = 0.0
             finite = True
+            _leg_vectors(b, A, p, Rc, rb, legs)
             for k in range(6):
-                for i in range(3):
-                    rb[k, i] = Rc[i, 0] * b[k, 0] + Rc[i, 1] * b[k, 1] + Rc[i, 2] * b[k, 2]
-                    legs[k, i] = rb[k, i] + (p[i] - A[k, i])
                 norm = math.sqrt(legs[k, 0] * legs[k, 0] + legs[k, 1] * legs[k, 1] + legs[k, 2] * legs[k, 2])
                 f[k] = norm - lengths[q, k]
                 if not math.isfinite(f[k]):

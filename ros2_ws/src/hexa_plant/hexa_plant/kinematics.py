@@ -78,8 +78,16 @@ def leg_vectors(machine: Machine, position_mm, rotation) -> np.ndarray:
 
 
 def ikp(machine: Machine, position_mm, rotation) -> np.ndarray:
-    """Leg lengths (n, 6) in mm (eq. 3)."""
-    return _norm3(leg_vectors(machine, position_mm, rotation))
+    """Leg lengths (n, 6) in mm (eq. 3). Compiled (hexa_plant.kernels): the same arithmetic as
+    leg_vectors and a norm, ~10x faster on the thousands of poses of a run."""
+    from hexa_plant import kernels       # numba's import (~0.3 s) only where lengths are computed
+
+    p, R = _pose(position_mm, rotation)
+    out = np.empty((p.shape[0], 6))
+    kernels.ikp(np.ascontiguousarray(machine.platform_mm, dtype=float),
+                np.ascontiguousarray(machine.base_mm, dtype=float), np.ascontiguousarray(p),
+                np.ascontiguousarray(R), out)
+    return out
 
 
 def ikp_jacobian(machine: Machine, position_mm, rotation) -> np.ndarray:

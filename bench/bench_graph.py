@@ -73,10 +73,17 @@ def profile_composed(config):
                     e[0] += 1
                     e[1] += time.perf_counter() - t
         try:
-            takes_args = len(inspect.signature(cb).parameters) > 0
+            sig = inspect.signature(cb)
         except (TypeError, ValueError):
-            takes_args = True
-        return timed if takes_args else (lambda: timed())
+            return timed
+        if sig.parameters:
+            return timed
+        # keep the callback cheap for rclpy to inspect (hexa_ros.timers), or the profile
+        # would add 10-20 us per timer call that a real run does not have
+        def no_args():
+            timed()
+        no_args.__signature__ = sig
+        return no_args
 
     def role(name):
         return re.sub(r'_\d+$', '_i', name)
@@ -106,7 +113,7 @@ def profile_composed(config):
             'inside_callbacks_us_per_tick': round(in_cb, 1),
             'outside_callbacks_us_per_tick': round(wall / n * 1e6 - in_cb, 1),
             'callbacks_per_tick': round(sum(r[1] for r in rows), 1),
-            'by_callback_us_per_tick': {name: round(us, 1) for name, _, us in rows if us >= 5.0}}
+            'by_callback_us_per_tick': {name: round(us, 1) for name, _, us in rows if us >= 5.0}, 'calls_per_tick': {name: round(c, 2) for name, c, us in rows if us >= 5.0}}
 
 
 def main():

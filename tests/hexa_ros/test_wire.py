@@ -101,6 +101,18 @@ def test_a_learned_layout_never_misreads_another_message_of_the_same_size():
         assert p[:, 0].tolist() == pos and (v.shape == (0, 1) if vel is None else v[:, 0].tolist() == vel)
 
 
+def test_six_axes_of_the_same_size_each_keep_their_learned_layout():
+    # the plant reads six command streams that differ only in the joint name: each must stay
+    # on the fast path (one learned layout per stream), not evict the others' on every read
+    msgs = [wire.joint_state(10**9 + k, [f'leg{k}'], [float(k)], [2.0 * k]) for k in range(1, 7)]
+    for _ in range(2):
+        for k, data in enumerate(msgs, start=1):
+            stamp, names, p, v, _ = wire.read_joint_state(data)
+            assert (stamp, names, p.tolist(), v.tolist()) == (10**9 + k, [f'leg{k}'], [float(k)], [2.0 * k])
+    learned = [lay.names for group in wire._JOINT_STATES[len(msgs[0])].values() for lay in group.values()]
+    assert all([f'leg{k}'] in learned for k in range(1, 7))
+
+
 def test_clock_both_ways():
     ns = 1_234_000_000_567
     msg = deserialize_message(wire.clock(ns), Clock)

@@ -21,6 +21,7 @@ from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import TickGrid, TickLoop, TickTimer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.timers import create_timer
 
 # Realtime: blocks published ahead of the one in progress.
 REALTIME_LOOKAHEAD_BLOCKS = 1
@@ -53,7 +54,7 @@ class Follower(Node):
         self._sub = self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         if self.realtime:
             self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
-            self._timer = self.create_timer(self.p['T_p_s'], self._on_realtime_timer)
+            self._timer = create_timer(self, self.p['T_p_s'], self._on_realtime_timer)
         else:
             block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
             self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_block)

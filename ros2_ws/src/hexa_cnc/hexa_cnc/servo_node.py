@@ -27,6 +27,7 @@ from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, TickTimer, align_timer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.timers import create_timer
 
 END = 'end'
 
@@ -67,7 +68,7 @@ class Servo(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_measured, control, raw=True)
         if self.realtime:
             self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
-            self._timer = self.create_timer(p['T_s_s'], self._on_realtime_timer)
+            self._timer = create_timer(self, p['T_s_s'], self._on_realtime_timer)
         else:
             self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
             self._ticker = TickTimer(self, self.grid.T_s_ns, self.loop.fire)

@@ -30,6 +30,7 @@ from hexa_eval.runner import SimConfig, evaluate, prepare
 from hexa_ros import conversions, qos, topics
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.timers import create_timer
 
 DIAG_PERIOD_S = 0.5
 NONE_SENTINEL = -1.0      # ROS parameters cannot be None: negative means "not set"
@@ -102,7 +103,7 @@ class Evaluator(Node):
             self.create_subscription(msg_type, name, self._collect(name), qos.OBSERVER, raw=True)
         self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(DIAG_PERIOD_S, self._diagnose, clock=steady)
+        self._timer = create_timer(self, DIAG_PERIOD_S, self._diagnose, clock=steady)
 
     def _collect(self, name: str):
         def on_message(data: bytes) -> None:

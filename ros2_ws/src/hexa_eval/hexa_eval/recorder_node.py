@@ -20,6 +20,7 @@ from hexa_eval.bag import BagWriter
 from hexa_ros import qos, topics
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.timers import create_timer
 
 SCAN_PERIOD_S = 0.1
 QUIET_SCANS = 3
@@ -57,7 +58,7 @@ class Recorder(Node):
         self._summary_seen = False
         self._status_pub = self.create_publisher(String, topics.RECORDER_STATUS, qos.STATUS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(SCAN_PERIOD_S, self._scan, clock=steady)
+        self._timer = create_timer(self, SCAN_PERIOD_S, self._scan, clock=steady)
 
     @property
     def closed(self) -> bool:

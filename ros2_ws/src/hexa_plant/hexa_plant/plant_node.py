@@ -49,6 +49,7 @@ from hexa_ros.lockstep import (PLANT_PHASE, WATCHDOG_S, ClockOwner, Inbox, Stopw
                                TickTimer, align_timer, block_ticks, realtime_start_ns, tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.timers import create_timer
 
 STATUS_PERIOD_S = 0.25
 # Realtime FKP continuation: largest leg-length step between solved rows (JUMP_MM is the
@@ -128,13 +129,13 @@ class PlantNode(Node):
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
         if self.realtime:
             self.clock_owner = None
-            self._timer = self.create_timer(p['T_s_s'], self._on_realtime_timer)
+            self._timer = create_timer(self, p['T_s_s'], self._on_realtime_timer)
         else:
             self.clock_owner = ClockOwner(self, self.grid, qos.CLOCK)
             self.loop = TickLoop(self.grid, ready=self.inbox.has, act=self._step)
             self._ticker = TickTimer(self, self.grid.T_s_ns, self._on_tick)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._status_timer = self.create_timer(STATUS_PERIOD_S, lambda: self._report(), clock=steady)
+        self._status_timer = create_timer(self, STATUS_PERIOD_S, self._report, clock=steady)
 
     def _command_subscription(self, i: int, control):
         # Missed cycles are counted from the stamps, not from deadline-missed events: taking QoS

@@ -24,6 +24,7 @@ from typing import Any, Callable, Hashable
 import numpy as np
 
 from hexa_ros import wire
+from hexa_ros.timers import create_timer
 
 NS_PER_S = 1_000_000_000
 # ROS time 0 means "no /clock received yet", so simulated time starts at or after 1 s.
@@ -238,7 +239,7 @@ class TickTimer:
     def __init__(self, node, period_ns: int, on_fire: Callable[[int], bool], *, safety_net: bool = True):
         self._on_fire = on_fire
         self._clock = node.get_clock()
-        self.timer = node.create_timer(period_ns / NS_PER_S, self._on_timer)
+        self.timer = create_timer(node, period_ns / NS_PER_S, self._on_timer)
         self.rescued = 0
         self._logger = node.get_logger()
         self._jump = None
@@ -285,7 +286,7 @@ class ClockOwner:
         self.tick: int | None = None
         self._pub = node.create_publisher(Clock, '/clock', qos)
         self._since = Stopwatch()
-        self._timer = node.create_timer(republish_s, self._republish,
+        self._timer = create_timer(node, republish_s, self._republish,
                                         clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self._republish_s = republish_s
         self._finished = False

@@ -29,8 +29,9 @@ HEADER_BYTES = 4
 STAMP = struct.Struct('<iI')
 # A sequence longer than this in a per-tick message is corrupt data, not a message.
 MAX_SEQUENCE = 1 << 24
-# Decoded layouts kept per stream shape (a graph has a handful).
+# Decoded layouts kept per stream shape (a graph has a handful), and per message size.
 LAYOUT_CACHE = 64
+LAYOUTS_PER_SIZE = 8
 
 
 class WireError(ValueError):
@@ -241,11 +242,40 @@ class _Reader:
 
 
 def _learn(cache: dict, data, layout_of) -> None:
-    """Remember the layout of a little-endian message just read the slow way, by its size."""
+    """Remember the layout of a little-endian message just read the slow way. Several streams
+    share a size (six axes' commands differ only in the joint name), so a size maps the length
+    of the constant bytes after the stamp to those bytes to the layout: one dictionary look-up
+    per message, whichever stream it is from."""
     if data[1] == 1:
         if len(cache) >= LAYOUT_CACHE:
             cache.pop(next(iter(cache)))
-        cache[len(data)] = layout_of()
+        lay = layout_of()
+        by_fixed = cache.setdefault(len(data), {}).setdefault(len(lay.fixed), {})
+        if len(by_fixed) >= LAYOUTS_PER_SIZE:
+            by_fixed.pop(next(iter(by_fixed)))
+        by_fixed[lay.fixed] = lay
+
+
+_FIXED_AT = HEADER_BYTES + 8        # the constant bytes start after the header and the stamp
+
+
+def _fast(cache: dict, data):
+    """(layout, field values) of a known layout that data has exactly, or (None, None)."""
+    for n_fixed, layouts in cache.get(len(data), {}).items():
+        lay = layouts.get(data[_FIXED_AT:_FIXED_AT + n_fixed])
+        if lay is not None:
+            got = lay.unpack(data)
+            if got is not None:
+                return lay, got
+    return None, None
+
+
+def _fast_stamp(data) -> int:
+    """The stamp of a little-endian buffer that matched a layout (so it is long enough)."""
+    sec, nanosec = STAMP.unpack_from(data, HEADER_BYTES)
+    if nanosec >= NS_PER_S:
+        raise WireError(f'stamp: nanosec {nanosec} out of range')
+    return sec * NS_PER_S + nanosec
 
 
 def read_stamp(data) -> int:
@@ -263,12 +293,10 @@ _JOINT_STATES: dict = {}
 def read_joint_state(data):
     """(stamp ns, names, position (n,), velocity (n,) or empty, effort) of a sensor_msgs/JointState."""
     data = bytes(data)
-    lay = _JOINT_STATES.get(len(data))
+    lay, got = _fast(_JOINT_STATES, data)
     if lay is not None:
-        got = lay.unpack(data)
-        if got is not None:
-            return (read_stamp(data), list(lay.names), np.array(got[0], dtype=float),
-                    np.array(got[1], dtype=float), np.array(got[2], dtype=float))
+        return (_fast_stamp(data), list(lay.names), np.array(got[0], dtype=float),
+                np.array(got[1], dtype=float), np.array(got[2], dtype=float))
     r = _Reader(data, 'sensor_msgs/JointState')
     stamp = r.stamp()
     frame = r.string()
@@ -294,10 +322,9 @@ def read_trajectory(data):
     """(stamp ns, joint names, times ns (m,) int64, position (m,n), velocity, accel) of a
     trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
     data = bytes(data)
-    lay = _TRAJECTORIES.get(len(data))
-    got = None if lay is None else lay.unpack(data)
+    lay, got = _fast(_TRAJECTORIES, data)
     if got is not None:
-        stamp, names = read_stamp(data), list(lay.names)
+        stamp, names = _fast_stamp(data), list(lay.names)
         rows = {'p': got[0::5], 'v': got[1::5], 'a': got[2::5]}
         times = got[4::5]
     else:

@@ -167,6 +167,27 @@ def test_killed_servo_ends_the_run_naming_it_and_the_bag_holds_what_came_before(
     assert counts['/hexa/tool_pose'] < prepare(slow).n_ticks
 
 
+def test_a_hung_callback_in_the_composed_graph_ends_the_run_naming_its_node(tmp_path, short, monkeypatch):
+    # Composed, every node shares one executor thread: a callback that never returns stops the
+    # plant's own stall watch too. The launcher's thread watch must end the run anyway.
+    from hexa_cnc import servo_node
+    from hexa_eval import graph
+    monkeypatch.setattr(graph, 'CALLBACK_HANG_S', 2.0)
+    act = servo_node.Servo._act
+
+    def hanging_act(self, k):
+        if self.axis == 4 and k == 60:
+            time.sleep(3600)                             # a servo that never answers tick 60
+        act(self, k)
+    monkeypatch.setattr(servo_node.Servo, '_act', hanging_act)
+    t0 = time.monotonic()
+    with pytest.raises(GraphError, match=r'^servo_4: a callback has not returned for \d+ s'):
+        run_graph(short, composed=True, bag_dir=tmp_path / 'bag')
+    assert time.monotonic() - t0 < 30.0
+    got = stamps(tmp_path / 'bag', '/hexa/tool_pose')                # the bag opens, ticks before the hang
+    assert 0 < len(got) <= 60 and np.all(np.diff(got) == 1_000_000)
+
+
 def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
     import rclpy
     from rclpy.context import Context

@@ -15,7 +15,9 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +32,9 @@ STATUS_SILENCE_S = 10.0   # the plant reports every 0.25 s; silence this long me
 STARTUP_S = 60.0          # time for every node to start and the plant to begin ticking
 DRAIN_S = 60.0
 WATCH_SLICE_S = 0.05      # the launcher checks processes and status this often
+# Composed mode: a callback that has not returned for this long has hung the one executor
+# (an exact FKP recovery inside a plant callback may take up to its 30 s timeout).
+CALLBACK_HANG_S = 45.0
 # Node start order: observers first so they match every stream from its start; the plant last.
 START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
 # Readers the plant waits for before tick 0: six servos and the evaluator (and the recorder)
@@ -335,6 +340,70 @@ def _run_processes(specs, files, work: Path, prep, progress, domain_id, stop_fla
         rclpy.shutdown(context=ctx)
 
 
+class _CallbackHung(BaseException):
+    """Raised inside a hung callback by _CallbackWatch (a BaseException: no node's
+    `except Exception` swallows it)."""
+
+
+class _CallbackWatch:
+    """Composed mode's watchdog for the one thing _watch cannot see from the executor's thread:
+    a callback that never returns. A thread expects a heartbeat between executor slices; without
+    one for CALLBACK_HANG_S it names the node whose method is running (the innermost frame of
+    the main thread whose `self` is a node) and sends the main thread HANG_SIGNAL, whose handler
+    raises _CallbackHung there: a sleep or a blocking wait returns, a loop stops at its next
+    line. A callback stuck in C code that never returns to the interpreter cannot be stopped.
+    Works where the run's thread is the main thread (signal handlers live there); elsewhere it
+    does nothing."""
+
+    HANG_SIGNAL = signal.SIGUSR1
+
+    def __init__(self, limit_s: float):
+        self.limit_s = limit_s
+        self.message = None
+        self._beat = time.monotonic()
+        self._main = threading.main_thread().ident
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='hexa-callback-watch', daemon=True)
+        self._previous = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(self.HANG_SIGNAL, self._raise)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._done.set()
+        if self._thread.is_alive():
+            self._thread.join()
+        if self._previous is not None:
+            signal.signal(self.HANG_SIGNAL, self._previous)
+
+    def beat(self) -> None:
+        self._beat = time.monotonic()
+
+    def _raise(self, signum, frame):
+        raise _CallbackHung(self.message)
+
+    def _running_node(self) -> str:
+        from rclpy.node import Node
+        frame = sys._current_frames().get(self._main)
+        while frame is not None:
+            me = frame.f_locals.get('self')
+            if isinstance(me, Node):
+                return me.get_name()
+            frame = frame.f_back
+        return 'a node'
+
+    def _run(self) -> None:
+        while not self._done.wait(min(1.0, self.limit_s / 4)):
+            idle = time.monotonic() - self._beat
+            if idle > self.limit_s and self.message is None:
+                self.message = (f'{self._running_node()}: a callback has not returned for {idle:.0f} s '
+                                f'(composed graph stopped)')
+                signal.pthread_kill(self._main, self.HANG_SIGNAL)
+
+
 def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_name, mode,
                   recording: bool) -> dict:
     import rclpy
@@ -365,12 +434,19 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
         def spin():
             try:
                 spin_slice(executor, WATCH_SLICE_S)
+                hang.beat()
+            except _CallbackHung as exc:
+                raise GraphError(str(exc)) from None
             except (KeyboardInterrupt, GraphError):
                 raise
             except Exception as exc:    # a node's callback raised: the composed graph cannot go on
                 raise GraphError(f'composed graph: a node failed: {type(exc).__name__}: '
                                  f'{str(exc).splitlines()[0] if str(exc) else ""}') from None
-        _watch(spin, monitor, None, prep.n_ticks, progress, stop_flag, recording)
+        with _CallbackWatch(CALLBACK_HANG_S) as hang:
+            try:
+                _watch(spin, monitor, None, prep.n_ticks, progress, stop_flag, recording)
+            except _CallbackHung as exc:    # the signal landed between two callbacks
+                raise GraphError(str(exc)) from None
         return monitor.summary
     finally:
         stop_nodes(executor, nodes)

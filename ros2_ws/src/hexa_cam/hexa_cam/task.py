@@ -936,8 +936,8 @@ class Task:
         dist[np.isnan(dist)] = np.inf          # never chosen (a NaN point stays at inf)
         choice = np.argmin(dist, axis=1)       # the first of equals: own segment, before, after
         at = np.arange(n)
-        return dist[at, choice], i + (choice == 2) - (choice == 1), np.where(
-            np.isinf(dist[at, choice]), u, local[at, choice])
+        best = dist[at, choice]
+        return best, i + (choice == 2) - (choice == 1), np.where(np.isinf(best), u, local[at, choice])
 
     def deviation(self, points_mm, t_s, sample: TaskSample | None = None) -> np.ndarray:
         """Distance (mm, (n,)) of each point to the nominal curve (paper §4.3, eq. 45). ``sample``:

@@ -364,20 +364,22 @@ class _CallbackWatch:
         self._main = threading.main_thread().ident
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, name='hexa-callback-watch', daemon=True)
+        self._installed = False
         self._previous = None
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(self.HANG_SIGNAL, self._raise)
+            self._installed = True
             self._thread.start()
         return self
 
     def __exit__(self, *exc):
         self._done.set()
-        if self._thread.is_alive():
+        if self._installed:
             self._thread.join()
-        if self._previous is not None:
-            signal.signal(self.HANG_SIGNAL, self._previous)
+            # None: the previous handler was not set from Python; the default is what it was
+            signal.signal(self.HANG_SIGNAL, signal.SIG_DFL if self._previous is None else self._previous)
 
     def beat(self) -> None:
         self._beat = time.monotonic()
@@ -435,8 +437,6 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
             try:
                 spin_slice(executor, WATCH_SLICE_S)
                 hang.beat()
-            except _CallbackHung as exc:
-                raise GraphError(str(exc)) from None
             except (KeyboardInterrupt, GraphError):
                 raise
             except Exception as exc:    # a node's callback raised: the composed graph cannot go on
@@ -445,7 +445,7 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
         with _CallbackWatch(CALLBACK_HANG_S) as hang:
             try:
                 _watch(spin, monitor, None, prep.n_ticks, progress, stop_flag, recording)
-            except _CallbackHung as exc:    # the signal landed between two callbacks
+            except _CallbackHung as exc:    # a BaseException: it passes spin()'s handlers
                 raise GraphError(str(exc)) from None
         return monitor.summary
     finally:

@@ -91,8 +91,7 @@ def rotation_weight_mm(machine) -> float:
     A rotation by a small angle about C moves the platform joints by about this times the angle,
     so position and orientation differences are compared as joint displacements.
     """
-    radius = getattr(machine, "joint_radius_mm", None)    # a Machine caches it; duck types compute it
-    return radius if radius is not None else float(np.mean(np.linalg.norm(machine.platform_mm, axis=1)))
+    return machine.joint_radius_mm          # computed once per Machine (its arrays are read-only)
 
 
 def pose_distance(machine, position_mm, R, reference_position_mm, reference_R) -> np.ndarray:

@@ -214,9 +214,7 @@ class _Reader:
 
     def stamp(self) -> int:
         sec, nanosec = struct.unpack_from(self.order + 'iI', self.data, self._take(8, 4))
-        if nanosec >= NS_PER_S:
-            raise WireError(f'{self.what}: nanosec {nanosec} out of range')
-        return sec * NS_PER_S + nanosec
+        return _stamp_ns(sec, nanosec, self.what)
 
     def string(self) -> str:
         n = self.u32()
@@ -247,7 +245,7 @@ def _learn(cache: dict, data, layout_of) -> None:
     of the constant bytes after the stamp to those bytes to the layout: one dictionary look-up
     per message, whichever stream it is from."""
     if data[1] == 1:
-        if len(cache) >= LAYOUT_CACHE:
+        if len(data) not in cache and len(cache) >= LAYOUT_CACHE:
             cache.pop(next(iter(cache)))
         lay = layout_of()
         by_fixed = cache.setdefault(len(data), {}).setdefault(len(lay.fixed), {})
@@ -270,12 +268,15 @@ def _fast(cache: dict, data):
     return None, None
 
 
+def _stamp_ns(sec: int, nanosec: int, what: str) -> int:
+    if nanosec >= NS_PER_S:
+        raise WireError(f'{what}: nanosec {nanosec} out of range')
+    return sec * NS_PER_S + nanosec
+
+
 def _fast_stamp(data) -> int:
     """The stamp of a little-endian buffer that matched a layout (so it is long enough)."""
-    sec, nanosec = STAMP.unpack_from(data, HEADER_BYTES)
-    if nanosec >= NS_PER_S:
-        raise WireError(f'stamp: nanosec {nanosec} out of range')
-    return sec * NS_PER_S + nanosec
+    return _stamp_ns(*STAMP.unpack_from(data, HEADER_BYTES), 'stamp')
 
 
 def read_stamp(data) -> int:

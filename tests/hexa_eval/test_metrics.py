@@ -207,15 +207,19 @@ def test_bad_input_is_one_clear_line(field, kwargs, msg):
 
 # --- polyline deviation (§4.5-4.6) -------------------------------------------------------------
 
+def clamped_segment_distance(p, a, b):
+    """Distance from points p to segments [a, b] (broadcast over leading axes)."""
+    ab, ap = b - a, p - a
+    ab2 = np.sum(ab * ab, axis=-1)
+    s = np.divide(np.sum(ap * ab, axis=-1), ab2, out=np.zeros_like(ab2), where=ab2 > 0)
+    return np.linalg.norm(ap - np.clip(s, 0, 1)[..., None] * ab, axis=-1)
+
+
 def brute_force_deviation(points, poly):
     """Oracle: distance to every segment (and every vertex), minimum taken."""
-    a, b = poly[:-1], poly[1:]
-    ab = b - a
     out = np.empty(len(points))
     for i, p in enumerate(points):
-        ab2 = np.einsum("ij,ij->i", ab, ab)
-        s = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)
-        d = np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
+        d = clamped_segment_distance(p, poly[:-1], poly[1:])
         out[i] = min(d.min(initial=np.inf), np.linalg.norm(poly - p, axis=1).min())
     return out
 
@@ -246,13 +250,6 @@ def test_polyline_deviation_matches_brute_force_near_a_smooth_path(seed):
     guess = np.clip(seg + rng.integers(-15, 16, 400), 0, m - 1)                   # within ±20
     assert_allclose(polyline_deviation(pts, poly, guess), oracle, atol=1e-10)
     assert_allclose(polyline_deviation(pts, poly, guess, method="window"), oracle, atol=1e-10)
-
-
-def clamped_segment_distance(p, a, b):
-    ab, ap = b - a, p - a
-    ab2 = np.sum(ab * ab, axis=-1)
-    s = np.divide(np.sum(ap * ab, axis=-1), ab2, out=np.zeros_like(ab2), where=ab2 > 0)
-    return np.linalg.norm(ap - np.clip(s, 0, 1)[..., None] * ab, axis=-1)
 
 
 @settings(max_examples=60, deadline=None)

@@ -33,6 +33,8 @@ MIN_START_NS = NS_PER_S
 REPUBLISH_S = 0.05
 # A barrier that makes no progress for this long (wall seconds) is a stall.
 WATCHDOG_S = 5.0
+# How often (wall) a lock-step timer checks it has not skipped a period (TickTimer).
+RESCUE_CHECK_S = 0.02
 
 
 # T_p/T_s this close (relative) to an integer is that integer (0.010/0.001 = 9.999999999999998).
@@ -231,36 +233,44 @@ class TickTimer:
     checking it was due, so a second dispatch for one clock reading pushes the next call a
     period too far (seen here: a graph stalled at a block boundary, all servos waiting for the
     follower's block, about once in ten paper-line runs). In lock-step a skipped period is a
-    deadlock, since /clock waits for that very tick. So every forward jump of the clock also
-    checks the timer: not due although the clock has reached a new tick of the loop means it
-    skipped, and on_fire runs from the jump. on_fire must be idempotent (TickLoop.fire is);
-    it returns True when it marked a new tick."""
+    deadlock, since /clock waits for that very tick. So a slow wall-clock check (every
+    RESCUE_CHECK_S) looks at the timer: not due although the clock has reached a tick the loop
+    has not fired means it skipped, and on_fire runs from the check. The check costs nothing per
+    tick (a clock-jump callback did the same check at every tick: 6 % of a composed tick), and
+    a skip costs at most RESCUE_CHECK_S of wall time. on_fire must be idempotent (TickLoop.fire
+    is); it returns True when it marked a new tick."""
 
     def __init__(self, node, period_ns: int, on_fire: Callable[[int], bool], *, safety_net: bool = True):
+        from rclpy.clock import Clock as RclClock, ClockType
         self._on_fire = on_fire
         self._clock = node.get_clock()
+        self._now = self._clock.handle.get_now      # what Clock.now() reads, without its Time (5 us)
         self.timer = create_timer(node, period_ns / NS_PER_S, self._on_timer)
         self.rescued = 0
         self._logger = node.get_logger()
-        self._jump = None
+        self._check = None
         if safety_net:
-            from rclpy.clock import JumpThreshold
-            from rclpy.duration import Duration
-            self._jump = self._clock.create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
-                post_callback=self._on_jump)
+            self._check = create_timer(node, RESCUE_CHECK_S, self._on_check,
+                                       clock=RclClock(clock_type=ClockType.STEADY_TIME))
+
+    def _read(self) -> int:
+        with self._clock.handle:
+            return self._now().nanoseconds
 
     def _on_timer(self) -> None:
-        self._on_fire(self._clock.now().nanoseconds)
+        self._on_fire(self._read())
 
-    def _on_jump(self, _jump) -> None:
+    def _on_check(self) -> None:
         until = self.timer.time_until_next_call()
         if until is None or until <= 0:
             return                      # due: the timer fires this tick itself
-        if self._on_fire(self._clock.now().nanoseconds):
+        now = self._read()
+        if now < MIN_START_NS:
+            return                      # no /clock yet
+        if self._on_fire(now):          # a tick the clock reached but the timer will not fire
             self.rescued += 1
-            self._logger.warning(f'timer skipped a period at {self._clock.now().nanoseconds} ns: '
-                                 f'tick fired from the clock jump ({self.rescued} so far)')
+            self._logger.warning(f'timer skipped a period at {now} ns: '
+                                 f'tick fired from the wall-clock check ({self.rescued} so far)')
 
 
 class Stopwatch:

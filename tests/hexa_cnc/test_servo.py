@@ -195,3 +195,48 @@ def test_bad_input_raises_one_line_error(make, field):
         make()
     assert str(info.value).startswith(f"hexa_cnc.servo: {field}: ")
     assert "\n" not in str(info.value)
+
+
+def _twin_runs(make, n_steps, seed):
+    """The same servo twice, one by step() on arrays, one by step_one() on floats, fed the
+    same random set-points and measurements (large errors so that limits bind)."""
+    rng = np.random.default_rng(seed)
+    by_array, by_float = make(), make()
+    for _ in range(n_steps):
+        r, rdot, y = rng.normal(0.0, 5.0), rng.normal(0.0, 200.0), rng.normal(0.0, 5.0)
+        if rng.random() < 0.1:
+            y = r                     # e == 0: np.sign's zero case
+        cmd = by_array.step(np.array([r]), np.array([rdot]), np.array([y]))
+        got = by_float.step_one(r, rdot, y)
+        assert (got[0], got[1]) == (cmd.position_mm[0], cmd.velocity_mm_s[0])
+        assert type(got[0]) is float and type(got[1]) is float
+    return by_array, by_float
+
+
+@pytest.mark.parametrize('limits', [{}, {'output_limit_mm_s': 150.0}, {'integral_limit': 0.002},
+                                    {'output_limit_mm_s': 80.0, 'integral_limit': 0.01}])
+def test_pid_step_one_is_step_bit_for_bit(limits):
+    a, b = _twin_runs(lambda: PidServo(1, T_S, 40.0, 900.0, 0.02, 1.0, **limits), 400, seed=7)
+    assert_array_equal(b.integral_mm_s, a.integral_mm_s)
+    assert_array_equal(b.saturated, a.saturated)
+    assert (a.saturated.any() or 'output_limit_mm_s' not in limits) and b.n_steps == 400
+    assert_array_equal(b.following_error_max_mm, a.following_error_max_mm)
+    assert_array_equal(b.following_error_rms_mm, a.following_error_rms_mm)
+    assert_array_equal(b.following_error_mm, a.following_error_mm)
+
+
+def test_ideal_step_one_is_step_bit_for_bit():
+    a, b = _twin_runs(lambda: IdealServo(1), 300, seed=11)
+    assert_array_equal(b.following_error_rms_mm, a.following_error_rms_mm)
+    assert_array_equal(b.following_error_max_mm, a.following_error_max_mm)
+    assert IdealServo(1).step_one(2.5, -1.0) == (2.5, -1.0)
+
+
+@pytest.mark.parametrize('make', [lambda: IdealServo(1), lambda: PidServo(1, T_S, KP, 0.0, 0.0, 1.0)])
+def test_step_one_rejects_what_step_rejects(make):
+    with pytest.raises(ServoError, match='measured_mm: contains a non-finite value'):
+        make().step_one(1.0, 0.0, float('nan'))
+    with pytest.raises(ServoError, match='setpoint_mm: is not numeric'):
+        make().step_one('x', 0.0, 1.0)
+    with pytest.raises(ServoError, match='n_axes: step_one drives one axis, this servo has 2'):
+        IdealServo(2).step_one(1.0, 0.0)

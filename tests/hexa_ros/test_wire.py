@@ -110,7 +110,7 @@ def test_six_axes_of_the_same_size_each_keep_their_learned_layout():
             stamp, names, p, v, _ = wire.read_joint_state(data)
             assert (stamp, names, p.tolist(), v.tolist()) == (10**9 + k, [f'leg{k}'], [float(k)], [2.0 * k])
     learned = [lay.names for group in wire._JOINT_STATES[len(msgs[0])].values() for lay in group.values()]
-    assert all([f'leg{k}'] in learned for k in range(1, 7))
+    assert all((f'leg{k}',) in learned for k in range(1, 7))
 
 
 def test_clock_both_ways():
@@ -175,3 +175,19 @@ def test_wire_encoders_are_faster_than_message_objects():
         wire.read_joint_state(data)
     assert time.perf_counter() - t0 < objects / 2
     assert math.isfinite(objects)
+
+
+def test_joint_state_writer_writes_what_joint_state_writes():
+    names = ['leg_3']
+    writer = wire.JointStateWriter(names, 1, 1)
+    for stamp, p, v in ((10**9, 1.25, -3.5), (7 * 10**9 + 123, -0.0, 1e300), (2**31 * 10**9 - 1, 5e-324, 0.0)):
+        data = writer.write(stamp, (p, v))
+        assert data == wire.joint_state(stamp, names, [p], [v])
+        msg = deserialize_message(data, JointState)     # what any ROS 2 node reads
+        assert (conversions.time_ns(msg.header.stamp), list(msg.name), list(msg.position), list(msg.velocity)) \
+            == (stamp, names, [p], [v])
+        assert wire.read_joint_state_values(data) == (stamp, ('leg_3',), (p,), (v,), ())
+    six = wire.JointStateWriter(conversions.LEG_NAMES, 6)
+    assert six.write(5, list(range(6))) == wire.joint_state(5, conversions.LEG_NAMES, list(range(6)))
+    with pytest.raises(ValueError, match=r'3 values for sequences of \(1, 1, 0\)'):
+        writer.write(0, (1.0, 2.0, 3.0))

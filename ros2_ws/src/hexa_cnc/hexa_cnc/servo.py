@@ -16,6 +16,7 @@ last ``reset()``: running max |e| and RMS per axis.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +81,13 @@ class _FollowingErrorStats:
         self.sum_sq += error * error
         self.last = error
 
+    def add_one(self, error: float):
+        """add() for one axis, from a float (the same arithmetic)."""
+        self.count += 1
+        self.max_abs[0] = max(self.max_abs[0], abs(error))
+        self.sum_sq[0] += error * error
+        self.last = np.array([error])
+
     @property
     def rms(self):
         return np.sqrt(self.sum_sq / self.count) if self.count else np.zeros(self.n_axes)
@@ -102,6 +110,20 @@ class _ServoBase:
         if not np.isfinite(arr).all():      # the method: a third of np.all's call overhead
             raise _fail(name, "contains a non-finite value")
         return arr
+
+    def _scalar(self, name, value) -> float:
+        """A finite float: _vector for the one-axis path (step_one)."""
+        try:
+            out = float(value)
+        except (TypeError, ValueError):
+            raise _fail(name, "is not numeric") from None
+        if not math.isfinite(out):
+            raise _fail(name, "contains a non-finite value")
+        return out
+
+    def _one_axis(self):
+        if self.n_axes != 1:
+            raise _fail("n_axes", f"step_one drives one axis, this servo has {self.n_axes}")
 
     @property
     def n_steps(self) -> int:
@@ -141,6 +163,16 @@ class IdealServo(_ServoBase):
         if measured_mm is not None:
             self._stats.add(sp - self._vector("measured_mm", measured_mm))
         return ServoCommand(position_mm=sp.copy(), velocity_mm_s=spv.copy())
+
+    def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None) -> tuple[float, float]:
+        """step() for a one-axis servo on floats: (position_mm, velocity_mm_s), the same bits,
+        without the arrays (a servo node runs this once per tick)."""
+        self._one_axis()
+        sp = self._scalar("setpoint_mm", setpoint_mm)
+        spv = self._scalar("setpoint_velocity_mm_s", setpoint_velocity_mm_s)
+        if measured_mm is not None:
+            self._stats.add_one(sp - self._scalar("measured_mm", measured_mm))
+        return sp, spv
 
 
 class PidServo(_ServoBase):
@@ -223,6 +255,39 @@ class PidServo(_ServoBase):
         self._saturated = saturated
         self._stats.add(e)
         return ServoCommand(position_mm=r.copy(), velocity_mm_s=u)
+
+    def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm) -> tuple[float, float]:
+        """step() for a one-axis servo on floats: (position_mm, velocity_mm_s), the same
+        operations in the same order on the same doubles, so the same bits."""
+        self._one_axis()
+        r = self._scalar("setpoint_mm", setpoint_mm)
+        rdot = self._scalar("setpoint_velocity_mm_s", setpoint_velocity_mm_s)
+        e = r - self._scalar("measured_mm", measured_mm)
+        previous = self._previous_error
+        derivative = 0.0 if previous is None else (e - float(previous[0])) / self.T_s_s
+        held = float(self._integral[0])
+        integral = held + self.T_s_s * e
+        if self.integral_limit is not None:
+            integral = min(max(integral, -self.integral_limit), self.integral_limit)
+        u = self._law(e, rdot, integral, derivative)
+        saturated = False
+        if self.output_limit_mm_s is not None:
+            lim = self.output_limit_mm_s
+            saturated = abs(u) > lim
+            if saturated and _sign(e) == _sign(u):
+                integral = held
+                u = self._law(e, rdot, integral, derivative)
+            u = min(max(u, -lim), lim)
+        self._integral = np.array([integral])
+        self._previous_error = np.array([e])
+        self._saturated = np.array([saturated])
+        self._stats.add_one(e)
+        return r, u
+
+
+def _sign(x: float) -> int:
+    """np.sign on a float (0 for 0)."""
+    return (x > 0.0) - (x < 0.0)
 
 
 def make_servo(mode, n_axes, T_s_s=None, **gains):

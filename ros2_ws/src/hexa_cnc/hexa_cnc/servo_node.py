@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import time
 
-import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -55,6 +54,7 @@ class Servo(Node):
         self.core = IdealServo(1) if p['servo'] == 'ideal' else \
             PidServo(1, p['T_s_s'], p['kp_1_s'], p['ki_1_s2'], p['kd'], p['kff'])
         self.names = [conversions.LEG_NAMES[self.axis - 1]]
+        self._writer = wire.JointStateWriter(self.names, 1, 1)
         self.blocks = {}        # first tick -> (pos (N,), vel (N,)) or END
         self.measured = {}      # tick -> measured length of this axis
         self.started = not self.realtime
@@ -79,12 +79,13 @@ class Servo(Node):
         if pos.shape[0] == 0:
             self.blocks[start] = END
         else:
-            self.blocks[start] = (pos[:, 0], vel[:, 0] if vel.shape[0] else np.zeros(pos.shape[0]))
+            # floats, not arrays: the tick indexes one value of each (step_one)
+            self.blocks[start] = (pos[:, 0].tolist(), vel[:, 0].tolist() if vel.shape[0] else [0.0] * pos.shape[0])
         if not self.realtime:
             self.loop.pump()
 
     def _on_measured(self, data: bytes) -> None:
-        stamp, _, position, _, _ = wire.read_joint_state(data)
+        stamp, _, position, _, _ = wire.read_joint_state_values(data)
         k = self.grid.tick(stamp)
         if self.realtime:
             self.measured = {k: position[self.axis - 1]}    # only the latest matters
@@ -108,8 +109,7 @@ class Servo(Node):
             del self.blocks[start]
 
     def _command(self, k: int, block, u: int, measured: float) -> None:
-        cmd = self.core.step(block[0][u:u + 1], block[1][u:u + 1], np.array([measured]))
-        self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, cmd.position_mm, cmd.velocity_mm_s))
+        self._pub.publish(self._writer.write(self.grid.stamp_ns(k), self.core.step_one(block[0][u], block[1][u], measured)))
 
     # -- realtime
     def _on_status(self, msg: String) -> None:

@@ -69,7 +69,7 @@ class _Layout:
                 offset += len(s)
             fixed += part
         self.fixed = fixed
-        self.names = None if names is None else list(names)
+        self.names = None if names is None else tuple(names)
         self.items = tuple(items)
         fmt = f'<{len(fixed)}s'
         for item in self.items:
@@ -131,6 +131,30 @@ def joint_state(stamp_ns: int, names, position, velocity=(), effort=(), frame_id
     lay = _joint_state_layout(frame_id, tuple(names), (len(pos), len(vel), len(eff)))
     return (ENCAPSULATION_LE + _stamp_bytes(stamp_ns)
             + lay.struct.pack(lay.fixed, len(pos), *pos, len(vel), *vel, len(eff), *eff))
+
+
+class JointStateWriter:
+    """joint_state() for one stream whose names and sequence lengths never change: the layout
+    is looked up once, a message is one struct.pack (a servo publishes one every tick).
+    write(stamp_ns, values): values are the floats of position, velocity, effort in a row."""
+
+    __slots__ = ('_lay', '_counts', '_n')
+
+    def __init__(self, names, n_position: int, n_velocity: int = 0, n_effort: int = 0, frame_id: str = ''):
+        counts = (n_position, n_velocity, n_effort)
+        self._lay = _joint_state_layout(frame_id, tuple(names), counts)
+        self._counts = counts
+        self._n = sum(counts)
+
+    def write(self, stamp_ns: int, values) -> bytes:
+        if len(values) != self._n:
+            raise ValueError(f'JointStateWriter: {len(values)} values for sequences of {self._counts}')
+        args, i = [self._lay.fixed], 0
+        for n in self._counts:
+            args.append(n)
+            args.extend(values[i:i + n])
+            i += n
+        return ENCAPSULATION_LE + _stamp_bytes(stamp_ns) + self._lay.struct.pack(*args)
 
 
 @functools.lru_cache(maxsize=LAYOUT_CACHE)
@@ -293,18 +317,25 @@ _JOINT_STATES: dict = {}
 
 def read_joint_state(data):
     """(stamp ns, names, position (n,), velocity (n,) or empty, effort) of a sensor_msgs/JointState."""
+    stamp, names, pos, vel, eff = read_joint_state_values(data)
+    return (stamp, list(names), np.array(pos, dtype=float), np.array(vel, dtype=float),
+            np.array(eff, dtype=float))
+
+
+def read_joint_state_values(data):
+    """read_joint_state() with tuples of floats instead of arrays (names a tuple): for the
+    per-tick callbacks that want a value or two, not arrays."""
     data = bytes(data)
     lay, got = _fast(_JOINT_STATES, data)
     if lay is not None:
-        return (_fast_stamp(data), list(lay.names), np.array(got[0], dtype=float),
-                np.array(got[1], dtype=float), np.array(got[2], dtype=float))
+        return _fast_stamp(data), lay.names, got[0], got[1], got[2]
     r = _Reader(data, 'sensor_msgs/JointState')
     stamp = r.stamp()
     frame = r.string()
-    names = r.strings()
+    names = tuple(r.strings())
     pos, vel, eff = r.doubles(), r.doubles(), r.doubles()
-    _learn(_JOINT_STATES, data, lambda: _joint_state_layout(frame, tuple(names), (len(pos), len(vel), len(eff))))
-    return stamp, names, np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eff, dtype=float)
+    _learn(_JOINT_STATES, data, lambda: _joint_state_layout(frame, names, (len(pos), len(vel), len(eff))))
+    return stamp, names, pos, vel, eff
 
 
 def read_pose_stamped(data):

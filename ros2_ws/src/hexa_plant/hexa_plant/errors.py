@@ -97,4 +97,4 @@ def quantize(x, resolution: float):
     """Round to the nearest multiple of ``resolution`` (identity when 0)."""
     if not resolution:
         return x
-    return np.round(np.asarray(x) / resolution) * resolution
+    return (np.asarray(x) / resolution).round() * resolution     # the method: np.round's wrappers cost 3 us

@@ -109,7 +109,7 @@ class Plant:
             for j in range(m):
                 actual[j] = self._axis.step(u[j])
         measured = quantize(actual + noise, e.encoder_resolution_mm)
-        previous = np.vstack([self._previous_mm[None, :], actual[:-1]])
+        previous = np.concatenate((self._previous_mm[None, :], actual[:-1]))
         sampled = actual + (actual - previous) * (self._instant_offsets(m)[:, None] - self.skew_s) / self.T_s_s \
             if (e.clock_jitter_s or e.time_resolution_s or e.axis_skew_max_s) else actual
         self._previous_mm = actual[-1].copy()

@@ -112,6 +112,9 @@ class PlantNode(Node):
         control = qos.control(p['mode'], p['T_s_s'])
         self._pub_js = self.create_publisher(JointState, topics.JOINT_STATES, control)
         self._pub_true = self.create_publisher(JointState, topics.TRUE_JOINT_STATES, control)
+        # measured lengths; true lengths at the sampling instant and after the drive (docs/topics.md)
+        self._write_measured = wire.JointStateWriter(conversions.LEG_NAMES, 6)
+        self._write_true = wire.JointStateWriter(conversions.LEG_NAMES, 6, 6)
         self._pub_pose = self.create_publisher(PoseStamped, topics.TOOL_POSE, control)
         self._pub_status = self.create_publisher(String, topics.STATUS, qos.STATUS)
         self.inbox = Inbox(list(topics.AXES))
@@ -193,8 +196,8 @@ class PlantNode(Node):
     # -- the tick
     def _on_command(self, i: int):
         def on_command(data: bytes) -> None:
-            stamp, _, position, velocity, _ = wire.read_joint_state(data)
-            value = END if position.size == 0 else (position[0], velocity[0] if velocity.size else 0.0)
+            stamp, _, position, velocity, _ = wire.read_joint_state_values(data)
+            value = END if not position else (position[0], velocity[0] if velocity else 0.0)
             k = self.grid.tick(stamp)
             if self.realtime:
                 self.latest[i] = (k, value)
@@ -222,9 +225,8 @@ class PlantNode(Node):
         """Axes and sensors for tick k; the pose follows per block or per tick."""
         motion = self.core.move(pos, vel)
         stamp = self.grid.stamp_ns(k)
-        self._pub_js.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.measured_mm[0]))
-        self._pub_true.publish(wire.joint_state(stamp, conversions.LEG_NAMES, motion.sampled_mm[0],
-                                                motion.actual_mm[0]))
+        self._pub_js.publish(self._write_measured.write(stamp, motion.measured_mm[0].tolist()))
+        self._pub_true.publish(self._write_true.write(stamp, motion.sampled_mm[0].tolist() + motion.actual_mm[0].tolist()))
         self._pending.append((k, motion.sampled_mm[0], k if commanded_tick is None else commanded_tick))
         self.n_stepped += 1
         if self.n_stepped == self.N + 1:

@@ -19,6 +19,7 @@ buffers with WireError. Pure Python (no rclpy): hexa_eval.bag reads recorded byt
 from __future__ import annotations
 
 import functools
+import operator
 import struct
 
 import numpy as np
@@ -49,12 +50,21 @@ def _string_bytes(text: str, offset: int) -> bytes:
     return b'\x00' * (-offset % 4) + struct.pack('<I', len(data) + 1) + data + b'\x00'
 
 
+def _picker(at):
+    """values -> tuple of values[i] for i in at, in one C call (itemgetter, which returns a bare
+    value for one index)."""
+    at = tuple(at)
+    if len(at) == 1:
+        return lambda values: (values[at[0]],)
+    return operator.itemgetter(*at) if at else (lambda values: ())
+
+
 class _Layout:
     """One message shape with every length fixed: the constant frame_id / name bytes after the
     stamp, then one struct for the rest. items: ('seq', n) a float64 sequence of n, ('count', m)
     a bare uint32, ('time',) an int32 + uint32 pair (a Duration)."""
 
-    __slots__ = ('fixed', 'struct', 'items', 'names')
+    __slots__ = ('fixed', 'struct', 'items', 'names', 'columns', '_counts_at', '_counts', '_nsec_at', '_plan')
 
     def __init__(self, frame_id: str, names, items) -> None:
         offset = 8                                              # the body after the stamp
@@ -72,42 +82,63 @@ class _Layout:
         self.names = None if names is None else tuple(names)
         self.items = tuple(items)
         fmt = f'<{len(fixed)}s'
+        # Where each item sits in the unpacked values (values[0] is the constant bytes): the
+        # counts to check, the nanoseconds to range-check, and per item what unpack returns
+        # (a slice of doubles, or the index of a sec, nanosec pair).
+        counts_at, counts, nsec_at, plan, j = [], [], [], [], 1
         for item in self.items:
             pad = -offset % 4
             if item[0] == 'time':
                 fmt += f'{pad}xiI'
                 offset += pad + 8
+                plan.append(j)
+                nsec_at.append(j + 1)
+                j += 2
                 continue
             fmt += f'{pad}xI'
             offset += pad + 4
-            if item[0] == 'seq' and item[1]:
-                pad = -offset % 8
-                fmt += f'{pad}x{item[1]}d'
-                offset += pad + 8 * item[1]
+            counts_at.append(j)
+            counts.append(item[1])
+            j += 1
+            if item[0] == 'seq':
+                plan.append(slice(j, j + item[1]))
+                j += item[1]
+                if item[1]:
+                    pad = -offset % 8
+                    fmt += f'{pad}x{item[1]}d'
+                    offset += pad + 8 * item[1]
         self.struct = struct.Struct(fmt)
+        self._counts_at, self._counts = _picker(counts_at), tuple(counts)
+        self._nsec_at, self._plan = _picker(nsec_at), tuple(plan)
+        self.columns = None
 
-    def unpack(self, data):
-        """Field values, or None when data does not have exactly this layout."""
+    def match(self, data):
+        """The raw unpacked values, or None when data does not have exactly this layout."""
         if len(data) < HEADER_BYTES + 8 + self.struct.size or data[1] != 1:
             return None
         values = self.struct.unpack_from(data, HEADER_BYTES + 8)
-        if values[0] != self.fixed:
+        if values[0] != self.fixed or self._counts_at(values) != self._counts:
             return None
-        out, j = [], 1
-        for item in self.items:
-            if item[0] == 'time':
-                out.append(values[j] * NS_PER_S + values[j + 1])
-                if values[j + 1] >= NS_PER_S:
-                    return None
-                j += 2
-                continue
-            if values[j] != item[1]:
-                return None
-            j += 1
-            if item[0] == 'seq':
-                out.append(values[j:j + item[1]])
-                j += item[1]
-        return out
+        if max(self._nsec_at(values), default=0) >= NS_PER_S:
+            return None
+        return values
+
+    def unpack(self, data):
+        """Field values per item (a tuple of doubles per sequence, ns per time), or None."""
+        values = self.match(data)
+        if values is None:
+            return None
+        return [values[at] if type(at) is slice else values[at] * NS_PER_S + values[at + 1] for at in self._plan]
+
+    def gather(self, every: int, which: int):
+        """A function of match()'s values: the doubles of items which, which + every, ... of
+        the plan (one column of a repeated record) as one flat tuple, in one C call."""
+        return _picker([i for sl in self._plan[which::every] for i in range(sl.start, sl.stop)])
+
+    def times(self, every: int, which: int):
+        """Like gather, for time items: their ns values."""
+        at = self._plan[which::every]
+        return lambda values: [values[i] * NS_PER_S + values[i + 1] for i in at]
 
 
 # -- writing -------------------------------------------------------------------------------------
@@ -178,7 +209,10 @@ def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str) -> 
 def _trajectory_layout(frame_id: str, names: tuple, m: int, rates: tuple) -> _Layout:
     n = len(names)
     point = [('seq', n)] + [('seq', n if have else 0) for have in rates] + [('seq', 0), ('time',)]
-    return _Layout(frame_id, names, [('count', m)] + point * m)
+    lay = _Layout(frame_id, names, [('count', m)] + point * m)
+    # read_trajectory's columns: positions, velocities, accelerations of every point, times
+    lay.columns = (lay.gather(5, 0), lay.gather(5, 1), lay.gather(5, 2), lay.times(5, 4))
+    return lay
 
 
 def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None,
@@ -281,12 +315,13 @@ def _learn(cache: dict, data, layout_of) -> None:
 _FIXED_AT = HEADER_BYTES + 8        # the constant bytes start after the header and the stamp
 
 
-def _fast(cache: dict, data):
-    """(layout, field values) of a known layout that data has exactly, or (None, None)."""
+def _fast(cache: dict, data, raw: bool = False):
+    """(layout, field values) of a known layout that data has exactly, or (None, None);
+    raw: match()'s values instead of unpack()'s."""
     for n_fixed, layouts in cache.get(len(data), {}).items():
         lay = layouts.get(data[_FIXED_AT:_FIXED_AT + n_fixed])
         if lay is not None:
-            got = lay.unpack(data)
+            got = lay.match(data) if raw else lay.unpack(data)
             if got is not None:
                 return lay, got
     return None, None
@@ -354,30 +389,33 @@ def read_trajectory(data):
     """(stamp ns, joint names, times ns (m,) int64, position (m,n), velocity, accel) of a
     trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
     data = bytes(data)
-    lay, got = _fast(_TRAJECTORIES, data)
+    lay, got = _fast(_TRAJECTORIES, data, raw=True)
     if got is not None:
-        stamp, names = _fast_stamp(data), list(lay.names)
-        rows = {'p': got[0::5], 'v': got[1::5], 'a': got[2::5]}
-        times = got[4::5]
-    else:
-        r = _Reader(data, 'trajectory_msgs/JointTrajectory')
-        stamp = r.stamp()
-        frame = r.string()
-        names = r.strings()
-        rows = {'p': [], 'v': [], 'a': []}
-        times, effort = [], 0
-        for _ in range(r.count()):
-            for key in 'pva':
-                rows[key].append(r.doubles())
-            effort += len(r.doubles())
-            times.append(r.stamp())
-        n_ = len(names)
-        # The fast layout holds when every point has the same shape: positions of every joint,
-        # velocities and accelerations all present or all absent, no effort.
-        shapes = {key: {len(v) for v in rows[key]} for key in 'pva'}
-        if times and not effort and shapes['p'] == {n_} and all(shapes[k] in ({0}, {n_}) for k in 'va'):
-            has = (shapes['v'] == {n_} and n_ > 0, shapes['a'] == {n_} and n_ > 0)
-            _learn(_TRAJECTORIES, data, lambda: _trajectory_layout(frame, tuple(names), len(times), has))
+        names, m = list(lay.names), lay.items[0][1]
+        p, v, a, times = (column(got) for column in lay.columns)
+
+        def flat(values):       # a rate absent from the points: (0, n), as below
+            n = len(names)
+            return np.array(values, dtype=float).reshape((m, n) if len(values) == m * n else (0, n))
+        return _fast_stamp(data), names, np.array(times, dtype=np.int64), flat(p), flat(v), flat(a)
+    r = _Reader(data, 'trajectory_msgs/JointTrajectory')
+    stamp = r.stamp()
+    frame = r.string()
+    names = r.strings()
+    rows = {'p': [], 'v': [], 'a': []}
+    times, effort = [], 0
+    for _ in range(r.count()):
+        for key in 'pva':
+            rows[key].append(r.doubles())
+        effort += len(r.doubles())
+        times.append(r.stamp())
+    n_ = len(names)
+    # The fast layout holds when every point has the same shape: positions of every joint,
+    # velocities and accelerations all present or all absent, no effort.
+    shapes = {key: {len(v) for v in rows[key]} for key in 'pva'}
+    if times and not effort and shapes['p'] == {n_} and all(shapes[k] in ({0}, {n_}) for k in 'va'):
+        has = (shapes['v'] == {n_} and n_ > 0, shapes['a'] == {n_} and n_ > 0)
+        _learn(_TRAJECTORIES, data, lambda: _trajectory_layout(frame, tuple(names), len(times), has))
     n, m = len(names), len(times)
 
     def stack(key):

@@ -62,6 +62,44 @@ def test_stack_equals_tick_by_tick_bit_for_bit(machine, errors):
         assert_array_equal(loc.R[0], located.R[j])
 
 
+def _numpy_motion(plant_seed, errors, skew_s, previous, cmd):
+    """Oracle: Plant.move's documented formulas in numpy (as the plant computed them before
+    they were compiled), with the plant's own random streams drawn in the same order."""
+    from hexa_plant.errors import ErrorDraws, quantize
+    draws = ErrorDraws.from_seed(plant_seed)
+    m = cmd.shape[0]
+    noise = draws.sensor.uniform(-errors.sensor_max_mm, errors.sensor_max_mm, (m, 6)) if errors.sensor_max_mm \
+        else np.zeros((m, 6))
+    actual = quantize(cmd, errors.encoder_resolution_mm) - noise
+    measured = quantize(actual + noise, errors.encoder_resolution_mm)
+    nominal = np.arange(m) * T_S
+    jitter = draws.timing.uniform(-errors.clock_jitter_s, errors.clock_jitter_s, m) if errors.clock_jitter_s else 0.0
+    offsets = quantize(nominal + jitter, errors.time_resolution_s) - nominal
+    before = np.vstack([previous[None, :], actual[:-1]])
+    sampled = actual + (actual - before) * (offsets[:, None] - skew_s) / T_S
+    return actual, measured, sampled
+
+
+@pytest.mark.parametrize('errors', [ErrorModel(), ErrorModel(encoder_resolution_mm=0.5, time_resolution_s=5e-4),
+                                    ErrorModel.only('sensor')], ids=['defaults', 'coarse', 'sensor-only'])
+def test_move_is_its_numpy_formulas_bit_for_bit(machine, errors):
+    # coarse resolutions put many values on a rounding tie (half to even, as np.round)
+    pos, R = trajectory()
+    lengths = ikp(machine, pos, R)
+    lengths[::7] = np.round(lengths[::7] / 0.25) * 0.25        # ties for the 0.5 mm encoder
+    plant = make(machine, errors)
+    previous = plant._previous_mm.copy()
+    motion = plant.move(lengths, np.zeros_like(lengths))
+    actual, measured, sampled = _numpy_motion(3, errors, plant.skew_s, previous, lengths)
+    assert_array_equal(motion.actual_mm, actual)
+    assert_array_equal(motion.measured_mm, measured)
+    if errors.clock_jitter_s or errors.time_resolution_s or errors.axis_skew_max_s:
+        assert_array_equal(motion.sampled_mm, sampled)
+        assert not np.array_equal(motion.sampled_mm, motion.actual_mm)
+    else:
+        assert_array_equal(motion.sampled_mm, motion.actual_mm)
+
+
 def test_each_source_changes_sampled_or_pose_and_seed_reproduces(machine):
     pos, R = trajectory(40)
     lengths = ikp(machine, pos, R)

@@ -190,3 +190,31 @@ def newton(b, A, r, lengths, p0, R0, probes, tol_mm, max_iter, cond_max, max_ste
                     t = Rc[0, k] * Rc[0, j] + Rc[1, k] * Rc[1, j] + Rc[2, k] * Rc[2, j]   # (R^T R)[k, j]
                     s += Rc[i, k] * t
                 R_out[q, i, j] = 1.5 * Rc[i, j] - 0.5 * s
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _quantize(x, resolution):
+    """hexa_plant.errors.quantize on a float: np.round's decimals=0 is rint (half to even)."""
+    if resolution == 0.0:
+        return x
+    return np.rint(x / resolution) * resolution
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def motion(cmd, ideal, noise, encoder_mm, previous, first_tick, jitter_s, time_resolution_s, skew_s, T_s_s,
+           timing, actual, measured, sampled):
+    """Axes and sensors of m ticks (plant_model.Plant.move), (m, 6) each, the same operations in
+    the same order as the numpy expressions documented there. ideal: the axis stops where its
+    quantized reading equals the command (actual = q(cmd) - noise); otherwise cmd already holds
+    the axis model's positions. timing: sample at the tick's real instant, linearly between the
+    previous and this tick's true lengths."""
+    m = cmd.shape[0]
+    for j in range(m):
+        nominal = (first_tick + j) * T_s_s
+        offset = _quantize(nominal + jitter_s[j], time_resolution_s) - nominal
+        for i in range(6):
+            a = _quantize(cmd[j, i], encoder_mm) - noise[j, i] if ideal else cmd[j, i]
+            actual[j, i] = a
+            measured[j, i] = _quantize(a + noise[j, i], encoder_mm)
+            before = previous[i] if j == 0 else actual[j - 1, i]
+            sampled[j, i] = a + (a - before) * (offset - skew_s[i]) / T_s_s if timing else a

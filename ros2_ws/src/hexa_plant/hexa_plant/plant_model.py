@@ -27,7 +27,7 @@ import numpy as np
 
 from hexa_plant.actuator import AxisLimits, AxisModel
 from hexa_plant.config import Machine
-from hexa_plant.errors import ErrorDraws, ErrorModel, quantize
+from hexa_plant.errors import ErrorDraws, ErrorModel
 from hexa_plant.fkp import JACOBIAN_COND_MAX, NEWTON_TOL_MM, exact_fkp, newton_fkp
 
 #: Newton steps per tick when the FKP error source is off. Seeds are the CAM's pose of the
@@ -95,34 +95,35 @@ class Plant:
 
     # -- 1. axes, sensors, timing -------------------------------------------------------------
     def move(self, command_position_mm, command_velocity_mm_s) -> Motion:
+        """Axes and sensors of m ticks (rows), compiled (hexa_plant.kernels.motion), as
+            actual   = q(cmd) - noise  (ideal)  or the axis model's positions (pid)
+            measured = q(actual + noise)
+            sampled  = actual + (actual - previous) * (offset - skew) / T_s   (timing errors on)
+        with q the encoder quantization, noise the sensor error, previous the row before (the
+        last tick's for the first), offset = q_t(k T_s + jitter) - k T_s the tick's real sampling
+        instant. The random draws are made here, per call, in the same order for one row at a
+        time as for a stack: the graph's plant (one tick per call) and hexa sim (a stack) agree."""
+        from hexa_plant import kernels       # numba's import only where the plant runs
         cmd = np.asarray(command_position_mm, dtype=float).reshape(-1, 6)
         m = cmd.shape[0]
         e = self.errors
         noise = self._sensor.uniform(-e.sensor_max_mm, e.sensor_max_mm, (m, 6)) if e.sensor_max_mm \
             else np.zeros((m, 6))
-        if self._axis is None:
-            # The axis stops where its (quantized) reading equals the command.
-            actual = quantize(cmd, e.encoder_resolution_mm) - noise
-        else:
+        if self._axis is not None:
             u = np.asarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
-            actual = np.empty((m, 6))
+            cmd = np.empty((m, 6))
             for j in range(m):
-                actual[j] = self._axis.step(u[j])
-        measured = quantize(actual + noise, e.encoder_resolution_mm)
-        previous = np.concatenate((self._previous_mm[None, :], actual[:-1]))
-        sampled = actual + (actual - previous) * (self._instant_offsets(m)[:, None] - self.skew_s) / self.T_s_s \
-            if (e.clock_jitter_s or e.time_resolution_s or e.axis_skew_max_s) else actual
+                cmd[j] = self._axis.step(u[j])
+        timing = bool(e.clock_jitter_s or e.time_resolution_s or e.axis_skew_max_s)
+        jitter = self._timing.uniform(-e.clock_jitter_s, e.clock_jitter_s, m) if timing and e.clock_jitter_s \
+            else np.zeros(m)
+        actual, measured, sampled = np.empty((m, 6)), np.empty((m, 6)), np.empty((m, 6))
+        kernels.motion(np.ascontiguousarray(cmd), self._axis is None, noise, float(e.encoder_resolution_mm),
+                       self._previous_mm, self._tick, jitter, float(e.time_resolution_s), self.skew_s,
+                       self.T_s_s, timing, actual, measured, sampled)
         self._previous_mm = actual[-1].copy()
         self._tick += m
         return Motion(actual, measured, sampled)
-
-    def _instant_offsets(self, m: int) -> np.ndarray:
-        """How far (s) each tick's real sampling instant is from its nominal time k T_s."""
-        e = self.errors
-        ticks = np.arange(self._tick, self._tick + m)
-        nominal = ticks * self.T_s_s
-        jitter = self._timing.uniform(-e.clock_jitter_s, e.clock_jitter_s, m) if e.clock_jitter_s else 0.0
-        return quantize(nominal + jitter, e.time_resolution_s) - nominal
 
     # -- 2. tool pose --------------------------------------------------------------------------
     def locate(self, lengths_mm, seed_position_mm, seed_R) -> Located:

@@ -218,3 +218,36 @@ def motion(cmd, ideal, noise, encoder_mm, previous, first_tick, jitter_s, time_r
             measured[j, i] = _quantize(a + noise[j, i], encoder_mm)
             before = previous[i] if j == 0 else actual[j - 1, i]
             sampled[j, i] = a + (a - before) * (offset - skew_s[i]) / T_s_s if timing else a
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def quaternions(R, out):
+    """Unit quaternions out (n, 4) (x, y, z, w), w >= 0, of rotation matrices R (n, 3, 3):
+    scipy's Rotation.from_matrix algorithm (kinematics.quaternions_from_matrices), per matrix."""
+    for m in range(R.shape[0]):
+        d0, d1, d2 = R[m, 0, 0], R[m, 1, 1], R[m, 2, 2]
+        trace = d0 + d1 + d2
+        choice, best = 0, d0            # np.argmax of (d0, d1, d2, trace): the first largest
+        if d1 > best:
+            choice, best = 1, d1
+        if d2 > best:
+            choice, best = 2, d2
+        if trace > best:
+            choice = 3
+        q = out[m]
+        if choice == 3:
+            q[0] = R[m, 2, 1] - R[m, 1, 2]
+            q[1] = R[m, 0, 2] - R[m, 2, 0]
+            q[2] = R[m, 1, 0] - R[m, 0, 1]
+            q[3] = 1.0 + trace
+        else:
+            i = choice
+            j, k = (i + 1) % 3, (i + 2) % 3
+            q[i] = 1.0 - trace + 2.0 * R[m, i, i]
+            q[j] = R[m, j, i] + R[m, i, j]
+            q[k] = R[m, k, i] + R[m, i, k]
+            q[3] = R[m, k, j] - R[m, j, k]
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        sign = -1.0 if q[3] / norm < 0.0 else 1.0
+        for c in range(4):
+            q[c] = sign * (q[c] / norm)

@@ -147,31 +147,14 @@ def quaternions_from_matrices(R) -> np.ndarray:
     """(n, 4) unit quaternions (x, y, z, w), w >= 0: what geometry_msgs/Pose carries.
 
     Scipy's Rotation.from_matrix algorithm (of the four candidate forms, the one built on the
-    largest of trace and diagonal, so no small divisor), vectorized over the stack: it loops per
-    matrix, ~6x slower on the plant's thousands of poses. Rows are independent, so a pose
-    converts to the same bits alone or in a stack. Tests compare it with scipy."""
-    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    n = R.shape[0]
-    d = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    trace = d[:, 0] + d[:, 1] + d[:, 2]
-    choice = np.argmax(np.column_stack([d, trace]), axis=1)
-    q = np.empty((n, 4))
-    rows = np.flatnonzero(choice == 3)
-    Rr = R[rows]
-    q[rows, 0] = Rr[:, 2, 1] - Rr[:, 1, 2]
-    q[rows, 1] = Rr[:, 0, 2] - Rr[:, 2, 0]
-    q[rows, 2] = Rr[:, 1, 0] - Rr[:, 0, 1]
-    q[rows, 3] = 1.0 + trace[rows]
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        rows = np.flatnonzero(choice == i)
-        Rr = R[rows]
-        q[rows, i] = 1.0 - trace[rows] + 2.0 * Rr[:, i, i]
-        q[rows, j] = Rr[:, j, i] + Rr[:, i, j]
-        q[rows, k] = Rr[:, k, i] + Rr[:, i, k]
-        q[rows, 3] = Rr[:, k, j] - Rr[:, j, k]
-    q /= np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2 + q[:, 3] ** 2)[:, None]
-    return np.where(q[:, 3:4] < 0, -q, q)
+    largest of trace and diagonal, so no small divisor), compiled (hexa_plant.kernels): scipy
+    and numpy spend ~170 us on the plant's 10 poses of a block. Rows are independent, so a pose
+    converts to the same bits alone or in a stack. Tests compare it with scipy bit for bit."""
+    from hexa_plant import kernels
+    R = np.ascontiguousarray(R, dtype=float).reshape(-1, 3, 3)
+    q = np.empty((R.shape[0], 4))
+    kernels.quaternions(R, q)
+    return q
 
 
 def matrices_from_quaternions(q) -> np.ndarray:

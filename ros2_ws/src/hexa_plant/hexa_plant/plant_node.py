@@ -103,7 +103,6 @@ class PlantNode(Node):
         self._initial_lengths = None
         self.n_table_ticks = None
         self.path_seeds = None          # hexa_plant.seeds.PathSeeds from /hexa/nominal_path
-        self._seeds = {}                # block -> (positions (N, 3), R (N, 3, 3)) at its ticks
         self._pending = []              # (k, sampled lengths (6,)) not yet located (fkp_batch 'block')
         self.started = False
         self.done = False
@@ -210,16 +209,11 @@ class PlantNode(Node):
         return self.started and self.loop.fire(now_ns)
 
     def _seed(self, ks):
-        """Seeds at ticks ks (one block's worth at a time, computed once per block)."""
-        out_p, out_R = [], []
-        for k in ks:
-            j, u = divmod(k, self.N)
-            if j not in self._seeds:
-                t_s = tick_time_s(j, np.arange(self.N), self.p['T_p_s'], self.p['T_s_s'])
-                self._seeds = {j: self.path_seeds.at(seconds_to_ns(t_s))}
-            out_p.append(self._seeds[j][0][u])
-            out_R.append(self._seeds[j][1][u])
-        return np.array(out_p), np.array(out_R)
+        """Seeds at ticks ks: the path at each tick's instant (elementwise, so the same bits as
+        hexa sim's whole-run seeds)."""
+        ks = np.asarray(ks)
+        t_s = tick_time_s(ks // self.N, ks % self.N, self.p['T_p_s'], self.p['T_s_s'])
+        return self.path_seeds.at(seconds_to_ns(t_s))
 
     def _move(self, k: int, pos, vel, commanded_tick: int | None = None) -> None:
         """Axes and sensors for tick k; the pose follows per block or per tick."""

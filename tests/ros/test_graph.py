@@ -150,7 +150,9 @@ def test_killed_servo_ends_the_run_naming_it_and_the_bag_holds_what_came_before(
     pids, killed_at = {}, []
 
     def progress(done, total):
-        if 0 < done < total and not killed_at and pids:
+        # a few blocks in (the plant reports its tick every 0.25 s: the first report may come
+        # before the first block's poses), and well before the end
+        if 30 <= done < total and not killed_at and pids:
             os.kill(pids['servo_3'], signal.SIGKILL)
             killed_at.append(time.monotonic())
 

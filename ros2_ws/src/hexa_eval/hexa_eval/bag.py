@@ -170,8 +170,8 @@ class TickStreams:
 
     def __init__(self) -> None:
         self.pose: dict[int, tuple] = {}          # stamp -> (position (3,), quaternion (4,))
-        self.sampled: dict[int, np.ndarray] = {}  # /hexa/true_joint_states position
-        self.measured: dict[int, np.ndarray] = {}
+        self.sampled: dict[int, tuple] = {}       # /hexa/true_joint_states position
+        self.measured: dict[int, tuple] = {}
         self.command: dict[int, dict[int, tuple]] = defaultdict(dict)   # axis -> stamp -> (pos, vel)
         self.setpoint: dict[int, dict[int, float]] = defaultdict(dict)  # axis -> stamp -> pos
         self.blocks: dict[int, int] = defaultdict(int)                  # axis -> blocks received
@@ -188,11 +188,11 @@ class TickStreams:
         if topic == '/hexa/tool_pose':
             stamp, _, p, q = wire.read_pose_stamped(data)
             self._put(self.pose, stamp, (p, q), topic)
-        elif topic == '/hexa/true_joint_states':
-            stamp, _, pos, _, _ = wire.read_joint_state(data)
+        elif topic == '/hexa/true_joint_states':       # tuples, stacked into arrays by ticks()
+            stamp, _, pos, _, _ = wire.read_joint_state_values(data)
             self._put(self.sampled, stamp, pos, topic)
         elif topic == '/hexa/joint_states':
-            stamp, _, pos, _, _ = wire.read_joint_state(data)
+            stamp, _, pos, _, _ = wire.read_joint_state_values(data)
             self._put(self.measured, stamp, pos, topic)
         elif topic.startswith('/hexa/axis_') and topic.endswith('/command'):
             stamp, _, pos, vel, _ = wire.read_joint_state(data)

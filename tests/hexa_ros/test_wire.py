@@ -191,3 +191,16 @@ def test_joint_state_writer_writes_what_joint_state_writes():
     assert six.write(5, list(range(6))) == wire.joint_state(5, conversions.LEG_NAMES, list(range(6)))
     with pytest.raises(ValueError, match=r'3 values for sequences of \(1, 1, 0\)'):
         writer.write(0, (1.0, 2.0, 3.0))
+
+
+def test_joint_state_reader_follows_a_stream_that_changes_layout():
+    reader = wire.JointStateReader()
+    msgs = [wire.joint_state(10**9 + k, names, pos, vel) for k, (names, pos, vel) in enumerate([
+        (['a'], [1.0], [2.0]), (['a'], [3.0], [4.0]),          # the learned layout
+        (['b'], [5.0], [6.0]),                                  # same size, other name
+        (['a', 'b'], [7.0, 8.0], []), (['a'], [9.0], [1.5])])]
+    theirs = serialize_message(deserialize_message(msgs[0], JointState))     # what rclpy writes
+    for data in msgs + [theirs, msgs[1]]:
+        assert reader.read(data) == wire.read_joint_state_values(data)
+    with pytest.raises(wire.WireError):
+        reader.read(msgs[0][:-3])                               # truncated: not the layout, and bad

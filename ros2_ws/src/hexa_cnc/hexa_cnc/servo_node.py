@@ -55,6 +55,7 @@ class Servo(Node):
             PidServo(1, p['T_s_s'], p['kp_1_s'], p['ki_1_s2'], p['kd'], p['kff'])
         self.names = [conversions.LEG_NAMES[self.axis - 1]]
         self._writer = wire.JointStateWriter(self.names, 1, 1)
+        self._measurements = wire.JointStateReader()
         self.blocks = {}        # first tick -> (pos (N,), vel (N,)) or END
         self.measured = {}      # tick -> measured length of this axis
         self.started = not self.realtime
@@ -85,7 +86,7 @@ class Servo(Node):
             self.loop.pump()
 
     def _on_measured(self, data: bytes) -> None:
-        stamp, _, position, _, _ = wire.read_joint_state_values(data)
+        stamp, _, position, _, _ = self._measurements.read(data)
         k = self.grid.tick(stamp)
         if self.realtime:
             self.measured = {k: position[self.axis - 1]}    # only the latest matters

@@ -176,6 +176,7 @@ class TickStreams:
         self.setpoint: dict[int, dict[int, float]] = defaultdict(dict)  # axis -> stamp -> pos
         self.blocks: dict[int, int] = defaultdict(int)                  # axis -> blocks received
         self.duplicates: list[str] = []
+        self._joint_states = defaultdict(_joint_state_reader)          # topic -> wire.JointStateReader
 
     def _put(self, table: dict, stamp: int, value, what: str) -> None:
         if stamp in table:
@@ -189,10 +190,10 @@ class TickStreams:
             stamp, _, p, q = wire.read_pose_stamped(data)
             self._put(self.pose, stamp, (p, q), topic)
         elif topic == '/hexa/true_joint_states':       # tuples, stacked into arrays by ticks()
-            stamp, _, pos, _, _ = wire.read_joint_state_values(data)
+            stamp, _, pos, _, _ = self._joint_states[topic].read(data)
             self._put(self.sampled, stamp, pos, topic)
         elif topic == '/hexa/joint_states':
-            stamp, _, pos, _, _ = wire.read_joint_state_values(data)
+            stamp, _, pos, _, _ = self._joint_states[topic].read(data)
             self._put(self.measured, stamp, pos, topic)
         elif topic.startswith('/hexa/axis_') and topic.endswith('/command'):
             stamp, _, pos, vel, _ = wire.read_joint_state(data)
@@ -252,6 +253,11 @@ class TickStreams:
             position_mm=np.array([self.pose[s][0] for s in stamps]),
             quaternion=np.array([self.pose[s][1] for s in stamps]),
         )
+
+
+def _joint_state_reader():
+    from hexa_ros import wire
+    return wire.JointStateReader()
 
 
 def _axis(topic: str) -> int:

@@ -194,8 +194,10 @@ class PlantNode(Node):
 
     # -- the tick
     def _on_command(self, i: int):
+        reader = wire.JointStateReader()
+
         def on_command(data: bytes) -> None:
-            stamp, _, position, velocity, _ = wire.read_joint_state_values(data)
+            stamp, _, position, velocity, _ = reader.read(data)
             value = END if not position else (position[0], velocity[0] if velocity else 0.0)
             k = self.grid.tick(stamp)
             if self.realtime:

@@ -373,6 +373,28 @@ def read_joint_state_values(data):
     return stamp, names, pos, vel, eff
 
 
+class JointStateReader:
+    """read_joint_state_values() for one subscription: a stream keeps its layout, so the layout
+    of the last message is tried first (one struct unpack and three comparisons), the general
+    reader only when it does not match."""
+
+    __slots__ = ('_lay',)
+
+    def __init__(self) -> None:
+        self._lay = None
+
+    def read(self, data):
+        lay = self._lay
+        if lay is not None:
+            values = lay.match(data)
+            if values is not None:
+                pos, vel, eff = lay._plan
+                return _fast_stamp(data), lay.names, values[pos], values[vel], values[eff]
+        out = read_joint_state_values(data)
+        self._lay, _ = _fast(_JOINT_STATES, bytes(data), raw=True)
+        return out
+
+
 def read_pose_stamped(data):
     """(stamp ns, frame_id, position (3,), quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
     r = _Reader(bytes(data), 'geometry_msgs/PoseStamped')

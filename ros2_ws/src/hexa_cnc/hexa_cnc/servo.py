@@ -82,11 +82,13 @@ class _FollowingErrorStats:
         self.last = error
 
     def add_one(self, error: float):
-        """add() for one axis, from a float (the same arithmetic)."""
+        """add() for one axis, from a finite float (the same arithmetic)."""
         self.count += 1
-        self.max_abs[0] = max(self.max_abs[0], abs(error))
+        magnitude = abs(error)
+        if magnitude > self.max_abs[0]:
+            self.max_abs[0] = magnitude
         self.sum_sq[0] += error * error
-        self.last = np.array([error])
+        self.last = error                   # a float; following_error_mm makes it an array
 
     @property
     def rms(self):
@@ -113,6 +115,8 @@ class _ServoBase:
 
     def _scalar(self, name, value) -> float:
         """A finite float: _vector for the one-axis path (step_one)."""
+        if type(value) is float and math.isfinite(value):
+            return value
         try:
             out = float(value)
         except (TypeError, ValueError):
@@ -133,7 +137,7 @@ class _ServoBase:
     @property
     def following_error_mm(self) -> np.ndarray:
         """Following error set-point - measured of the last measured tick (n_axes,)."""
-        return self._stats.last.copy()
+        return np.array(self._stats.last, dtype=float).reshape(self.n_axes)
 
     @property
     def following_error_max_mm(self) -> np.ndarray:

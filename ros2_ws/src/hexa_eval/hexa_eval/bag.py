@@ -204,8 +204,8 @@ class TickStreams:
             start, _, times, pos, _, _ = wire.read_trajectory(data)
             table = self.setpoint[_axis(topic)]
             self.blocks[_axis(topic)] += 1
-            for u in range(pos.shape[0]):
-                self._put(table, start + int(times[u]), float(pos[u, 0]), topic)
+            for t, value in zip(times.tolist(), pos[:, 0].tolist() if pos.shape[1] else ()):
+                self._put(table, start + t, value, topic)
         else:
             return False
         return True

@@ -166,26 +166,27 @@ def joint_state(stamp_ns: int, names, position, velocity=(), effort=(), frame_id
 
 class JointStateWriter:
     """joint_state() for one stream whose names and sequence lengths never change: the layout
-    is looked up once, a message is one struct.pack (a servo publishes one every tick).
-    write(stamp_ns, values): values are the floats of position, velocity, effort in a row."""
+    is looked up once, a message is one struct.pack of header, stamp and body (a servo
+    publishes one every tick). write(stamp_ns, values): values are the floats of position,
+    velocity, effort in a row."""
 
-    __slots__ = ('_lay', '_counts', '_n')
+    __slots__ = ('_fixed', '_struct', '_counts', '_split')
 
     def __init__(self, names, n_position: int, n_velocity: int = 0, n_effort: int = 0, frame_id: str = ''):
         counts = (n_position, n_velocity, n_effort)
-        self._lay = _joint_state_layout(frame_id, tuple(names), counts)
+        lay = _joint_state_layout(frame_id, tuple(names), counts)
+        self._fixed = lay.fixed
+        self._struct = struct.Struct('<4siI' + lay.struct.format[1:])
         self._counts = counts
-        self._n = sum(counts)
+        self._split = (n_position, n_position + n_velocity, sum(counts))
 
     def write(self, stamp_ns: int, values) -> bytes:
-        if len(values) != self._n:
+        a, b, n = self._split
+        if len(values) != n:
             raise ValueError(f'JointStateWriter: {len(values)} values for sequences of {self._counts}')
-        args, i = [self._lay.fixed], 0
-        for n in self._counts:
-            args.append(n)
-            args.extend(values[i:i + n])
-            i += n
-        return ENCAPSULATION_LE + _stamp_bytes(stamp_ns) + self._lay.struct.pack(*args)
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, self._fixed, a, *values[:a],
+                                 b - a, *values[a:b], n - b, *values[b:])
 
 
 @functools.lru_cache(maxsize=LAYOUT_CACHE)

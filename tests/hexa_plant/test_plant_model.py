@@ -152,6 +152,10 @@ def test_axis_model_tracks_velocity_with_limits():
 
 def test_error_model_switches():
     assert ErrorModel.off().enabled() == []
+    # every field keeps its type when off: the graph declares them as typed node parameters
+    assert {k: type(v) for k, v in ErrorModel.off().to_dict().items()} == \
+        {k: type(v) for k, v in ErrorModel().to_dict().items()}
+    assert type(ErrorModel.only('sensor').fkp_iterations) is int
     assert ErrorModel().enabled() == list(SOURCES)
     assert ErrorModel.only('sensor', 'async').enabled() == ['sensor', 'async']
     with pytest.raises(ValueError, match='unknown error source'):

@@ -51,7 +51,9 @@ class ErrorModel:
 
     @classmethod
     def off(cls) -> 'ErrorModel':
-        return cls(**{f: 0 for names in SOURCES.values() for f in names})
+        # zero of each field's own type: a float parameter of a node must not become an integer
+        defaults = cls()
+        return cls(**{f: type(getattr(defaults, f))(0) for names in SOURCES.values() for f in names})
 
     @classmethod
     def only(cls, *sources: str) -> 'ErrorModel':

@@ -31,8 +31,9 @@ $(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES)
 
 build: $(WS)/install/.stamp
 
+# The demo runs the node graph: the ament index of the workspace must be on the path.
 demo: build
-	$(VENV)/bin/hexa demo
+	source $(WS)/install/setup.bash && $(VENV)/bin/hexa demo
 
 test: build
 	$(PY) -m pytest -q tests

@@ -191,18 +191,47 @@ def write_plots(result, folder: Path) -> list:
     return [first, second]
 
 
+DEMO_TASKS = ('paper-line', 'paper-arc')
+DEMO_RUNS = (('off', 1), ('off', 3), ('on', 3))     # (errors, interpolation order) per task
+
+
 def cmd_demo(args) -> int:
-    """The paper's line and arc at 30 m/min, T_p 10 ms, order 1 and 3, errors off and on."""
+    """The paper's line and arc (30 m/min, T_p 10 ms, T_s 1 ms) through the node graph, one
+    process per node, each run recorded to a bag; per run, the bag re-analysed and hexa sim must
+    give the live metrics bit for bit. Needs the ament index (source ros2_ws/install/setup.bash;
+    `make demo` does)."""
+    import time
+    from hexa_eval.bag import analyze_bag
+    from hexa_eval.graph import run_graph
     from hexa_eval.report import table_rows
     from hexa_eval.runner import SimConfig, simulate
     from hexa_plant.errors import ErrorModel
-    for task in ('paper-line', 'paper-arc'):
-        for errors_name, errors in (('off', ErrorModel.off()), ('on (defaults, seed 0)', ErrorModel())):
-            rows = []
-            for order in (1, 3, 5):
-                r = simulate(SimConfig(task=task, order=order, errors=errors))
-                rows.append(({'order': order, 'T_p_s': r.config.T_p_s, 'feed_m_min': r.feed_m_min}, r.summary))
-            print(table_rows(rows, title=f'{task} on the paper machine, T_s 1 ms, errors {errors_name}'))
+    folder = Path(args.bags) / time.strftime('%Y%m%d-%H%M%S')
+    mismatches = 0
+    for task in DEMO_TASKS:
+        rows, checks = [], []
+        for errors_name, order in DEMO_RUNS:
+            config = SimConfig(task=task, order=order,
+                               errors=ErrorModel() if errors_name == 'on' else ErrorModel.off())
+            bag = folder / f'{Path(task).stem}-errors-{errors_name}-o{order}'
+            bar, progress = _progress()
+            try:
+                live = run_graph(config, bag_dir=bag, progress=progress)
+            finally:
+                if bar:
+                    bar.stop()
+            same = (analyze_bag(bag).summary.to_dict() == live.summary.to_dict()
+                    == simulate(config).summary.to_dict())
+            mismatches += not same
+            rows.append(({'order': order, 'T_p_s': config.T_p_s, 'feed_m_min': live.feed_m_min}, live.summary))
+            checks.append(f'  errors {errors_name}, order {order}: {bag} '
+                          + ('(bag and hexa sim: the same metrics)' if same else '(DIFFERS from the bag or hexa sim)'))
+        print(table_rows(rows, title=f'{task} on the paper machine through the node graph, T_s 1 ms, '
+                         f'errors off / on (defaults, seed 0)'))
+        print('\n'.join(checks) + '\n')
+    if mismatches:
+        print(f'hexa demo: {mismatches} run(s) differ between the graph, its bag and hexa sim', file=sys.stderr)
+        return 1
     return 0
 
 
@@ -231,7 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--plot', metavar='DIR', help='write deviation / vertical error plots and the exaggerated path')
     p.set_defaults(func=cmd_sim)
 
-    p = sub.add_parser('demo', help="the paper's line and arc, errors off and on")
+    p = sub.add_parser('demo', help="the paper's line and arc through the node graph, recorded to bags",
+                       description=cmd_demo.__doc__.split('\n\n')[0].replace('\n', ' '))
+    p.add_argument('--bags', default='demo-bags', metavar='DIR',
+                   help='where each run\'s bag goes, in a new dated folder (demo-bags)')
     p.set_defaults(func=cmd_demo)
 
     for extra in ('hexa_eval.graph_cli', 'hexa_eval.study_cli'):

@@ -11,7 +11,7 @@ SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
 
 def test_demo_runs_the_graph_records_a_bag_per_run_and_checks_it(tmp_path, monkeypatch, capfd):
     monkeypatch.setattr(cli, 'DEMO_TASKS', (SHORT_LINE,))
-    monkeypatch.setattr(cli, 'DEMO_RUNS', (('off', 1), ('on', 3)))   # off: every error parameter 0.0
+    monkeypatch.setattr(cli, 'DEMO_RUNS', (('off', (1,)), ('on', (3,))))   # off: every error parameter 0.0
     assert cli.main(['demo', '--bags', str(tmp_path)]) == 0
     out = capfd.readouterr().out
     bags = sorted(tmp_path.glob('*/short_line-errors-*'))

@@ -192,7 +192,7 @@ def write_plots(result, folder: Path) -> list:
 
 
 DEMO_TASKS = ('paper-line', 'paper-arc')
-DEMO_RUNS = (('off', 1), ('off', 3), ('on', 3))     # (errors, interpolation order) per task
+DEMO_RUNS = (('off', (1, 3)), ('on', (3,)))     # per task: errors, interpolation orders
 
 
 def cmd_demo(args) -> int:
@@ -209,26 +209,27 @@ def cmd_demo(args) -> int:
     folder = Path(args.bags) / time.strftime('%Y%m%d-%H%M%S')
     mismatches = 0
     for task in DEMO_TASKS:
-        rows, checks = [], []
-        for errors_name, order in DEMO_RUNS:
-            config = SimConfig(task=task, order=order,
-                               errors=ErrorModel() if errors_name == 'on' else ErrorModel.off())
-            bag = folder / f'{Path(task).stem}-errors-{errors_name}-o{order}'
-            bar, progress = _progress()
-            try:
-                live = run_graph(config, bag_dir=bag, progress=progress)
-            finally:
-                if bar:
-                    bar.stop()
-            same = (analyze_bag(bag).summary.to_dict() == live.summary.to_dict()
-                    == simulate(config).summary.to_dict())
-            mismatches += not same
-            rows.append(({'order': order, 'T_p_s': config.T_p_s, 'feed_m_min': live.feed_m_min}, live.summary))
-            checks.append(f'  errors {errors_name}, order {order}: {bag} '
-                          + ('(bag and hexa sim: the same metrics)' if same else '(DIFFERS from the bag or hexa sim)'))
-        print(table_rows(rows, title=f'{task} on the paper machine through the node graph, T_s 1 ms, '
-                         f'errors off / on (defaults, seed 0)'))
-        print('\n'.join(checks) + '\n')
+        for errors_name, orders in DEMO_RUNS:
+            rows, checks = [], []
+            for order in orders:
+                config = SimConfig(task=task, order=order,
+                                   errors=ErrorModel() if errors_name == 'on' else ErrorModel.off())
+                bag = folder / f'{Path(task).stem}-errors-{errors_name}-o{order}'
+                bar, progress = _progress()
+                try:
+                    live = run_graph(config, bag_dir=bag, progress=progress)
+                finally:
+                    if bar:
+                        bar.stop()
+                same = (analyze_bag(bag).summary.to_dict() == live.summary.to_dict()
+                        == simulate(config).summary.to_dict())
+                mismatches += not same
+                rows.append(({'order': order, 'T_p_s': config.T_p_s, 'feed_m_min': live.feed_m_min}, live.summary))
+                checks.append(f'  order {order}: {bag} '
+                              + ('(bag and hexa sim: the same metrics)' if same else '(DIFFERS from the bag or hexa sim)'))
+            print(table_rows(rows, title=f'{task} on the paper machine through the node graph, T_s 1 ms, '
+                             f'errors {"on (defaults, seed 0)" if errors_name == "on" else "off"}'))
+            print('\n'.join(checks) + '\n')
     if mismatches:
         print(f'hexa demo: {mismatches} run(s) differ between the graph, its bag and hexa sim', file=sys.stderr)
         return 1

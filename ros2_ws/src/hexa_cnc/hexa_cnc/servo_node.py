@@ -110,7 +110,8 @@ class Servo(Node):
             del self.blocks[start]
 
     def _command(self, k: int, block, u: int, measured: float) -> None:
-        self._pub.publish(self._writer.write(self.grid.stamp_ns(k), self.core.step_one(block[0][u], block[1][u], measured)))
+        command = self.core.step_one(block[0][u], block[1][u], measured)      # (position, velocity)
+        self._pub.publish(self._writer.write(self.grid.stamp_ns(k), command))
 
     # -- realtime
     def _on_status(self, msg: String) -> None:

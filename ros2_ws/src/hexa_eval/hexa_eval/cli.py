@@ -225,8 +225,8 @@ def cmd_demo(args) -> int:
                         == simulate(config).summary.to_dict())
                 mismatches += not same
                 rows.append(({'order': order, 'T_p_s': config.T_p_s, 'feed_m_min': live.feed_m_min}, live.summary))
-                checks.append(f'  order {order}: {bag} '
-                              + ('(bag and hexa sim: the same metrics)' if same else '(DIFFERS from the bag or hexa sim)'))
+                verdict = 'bag and hexa sim: the same metrics' if same else 'DIFFERS from the bag or hexa sim'
+                checks.append(f'  order {order}: {bag} ({verdict})')
             print(table_rows(rows, title=f'{task} on the paper machine through the node graph, T_s 1 ms, '
                              f'errors {"on (defaults, seed 0)" if errors_name == "on" else "off"}'))
             print('\n'.join(checks) + '\n')

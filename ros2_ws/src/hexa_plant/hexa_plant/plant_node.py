@@ -222,7 +222,8 @@ class PlantNode(Node):
         motion = self.core.move(pos, vel)
         stamp = self.grid.stamp_ns(k)
         self._pub_js.publish(self._write_measured.write(stamp, motion.measured_mm[0].tolist()))
-        self._pub_true.publish(self._write_true.write(stamp, motion.sampled_mm[0].tolist() + motion.actual_mm[0].tolist()))
+        true = motion.sampled_mm[0].tolist() + motion.actual_mm[0].tolist()
+        self._pub_true.publish(self._write_true.write(stamp, true))
         self._pending.append((k, motion.sampled_mm[0], k if commanded_tick is None else commanded_tick))
         self.n_stepped += 1
         if self.n_stepped == self.N + 1:

@@ -64,7 +64,7 @@ class _Layout:
     stamp, then one struct for the rest. items: ('seq', n) a float64 sequence of n, ('count', m)
     a bare uint32, ('time',) an int32 + uint32 pair (a Duration)."""
 
-    __slots__ = ('fixed', 'struct', 'items', 'names', 'columns', '_counts_at', '_counts', '_nsec_at', '_plan')
+    __slots__ = ('fixed', 'struct', 'items', 'names', 'columns', 'plan', '_counts_at', '_counts', '_nsec_at')
 
     def __init__(self, frame_id: str, names, items) -> None:
         offset = 8                                              # the body after the stamp
@@ -109,7 +109,7 @@ class _Layout:
                     offset += pad + 8 * item[1]
         self.struct = struct.Struct(fmt)
         self._counts_at, self._counts = _picker(counts_at), tuple(counts)
-        self._nsec_at, self._plan = _picker(nsec_at), tuple(plan)
+        self._nsec_at, self.plan = _picker(nsec_at), tuple(plan)     # plan: per item, see unpack
         self.columns = None
 
     def match(self, data):
@@ -128,16 +128,16 @@ class _Layout:
         values = self.match(data)
         if values is None:
             return None
-        return [values[at] if type(at) is slice else values[at] * NS_PER_S + values[at + 1] for at in self._plan]
+        return [values[at] if type(at) is slice else values[at] * NS_PER_S + values[at + 1] for at in self.plan]
 
     def gather(self, every: int, which: int):
         """A function of match()'s values: the doubles of items which, which + every, ... of
         the plan (one column of a repeated record) as one flat tuple, in one C call."""
-        return _picker([i for sl in self._plan[which::every] for i in range(sl.start, sl.stop)])
+        return _picker([i for sl in self.plan[which::every] for i in range(sl.start, sl.stop)])
 
     def times(self, every: int, which: int):
         """Like gather, for time items: their ns values."""
-        at = self._plan[which::every]
+        at = self.plan[which::every]
         return lambda values: [values[i] * NS_PER_S + values[i + 1] for i in at]
 
 
@@ -389,7 +389,7 @@ class JointStateReader:
         if lay is not None:
             values = lay.match(data)
             if values is not None:
-                pos, vel, eff = lay._plan
+                pos, vel, eff = lay.plan
                 return _fast_stamp(data), lay.names, values[pos], values[vel], values[eff]
         out = read_joint_state_values(data)
         self._lay, _ = _fast(_JOINT_STATES, bytes(data), raw=True)

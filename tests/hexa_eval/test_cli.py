@@ -83,3 +83,14 @@ def test_gcode_error_reaches_the_user_with_its_position(tmp_path):
     proc = hexa('sim', str(prog), check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith(f'{prog}:4:')
+
+
+def test_the_hexa_command_is_on_the_venvs_path():
+    # the README: `source .venv/bin/activate` puts `hexa` on PATH (setup.cfg sends entry points
+    # to lib/<pkg>, for ros2 run; the Makefile links the command into the venv's bin)
+    exe = os.path.join(os.path.dirname(sys.executable), 'hexa')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    proc = subprocess.run([exe, 'ikp', '--machine', 'paper', '--pose', '0', '0', '1000', '0', '0', '0', '--json'],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert len(json.loads(proc.stdout)['lengths_mm']) == 6

@@ -82,6 +82,9 @@ def test_trajectory_both_ways(stamp, names, m, rates, seed):
         assert_array_equal(t2, times)
         for ours_, theirs in ((p2, p), (v2, v), (a2, a)):
             assert ours_.shape == theirs.shape and bits(ours_) == bits(theirs)
+        s3, n3, t3, *rates = wire.read_trajectory_values(data)       # the same, as flat tuples
+        assert (s3, list(n3), t3) == (stamp, names, times.tolist())
+        assert [bits(r) for r in rates] == [bits(x.ravel()) for x in (p2, v2, a2)]
 
 
 def test_a_learned_layout_never_misreads_another_message_of_the_same_size():

@@ -75,13 +75,15 @@ class Servo(Node):
             self._ticker = TickTimer(self, self.grid.T_s_ns, self.loop.fire)
 
     def _on_block(self, data: bytes) -> None:
-        stamp, _, _, pos, vel, _ = wire.read_trajectory(data)
+        stamp, names, times, pos, vel, _ = wire.read_trajectory_values(data)
         start = self.grid.tick(stamp)
-        if pos.shape[0] == 0:
+        if not pos:
             self.blocks[start] = END
         else:
-            # floats, not arrays: the tick indexes one value of each (step_one)
-            self.blocks[start] = (pos[:, 0].tolist(), vel[:, 0].tolist() if vel.shape[0] else [0.0] * pos.shape[0])
+            # floats, not arrays: the tick indexes one value of each (step_one); the first joint's
+            # column (the contract names one joint, this axis' leg)
+            n = len(names)
+            self.blocks[start] = (pos[::n], vel[::n] if vel else (0.0,) * len(times))
         if not self.realtime:
             self.loop.pump()
 

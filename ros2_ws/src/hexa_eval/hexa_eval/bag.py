@@ -201,10 +201,11 @@ class TickStreams:
                 self._put(self.command[_axis(topic)], stamp, (float(pos[0]), float(vel[0]) if vel.size else 0.0),
                           topic)
         elif topic.startswith('/hexa/axis_') and topic.endswith('/setpoint'):
-            start, _, times, pos, _, _ = wire.read_trajectory(data)
-            table = self.setpoint[_axis(topic)]
-            self.blocks[_axis(topic)] += 1
-            for t, value in zip(times.tolist(), pos[:, 0].tolist() if pos.shape[1] else ()):
+            start, names, times, pos, _, _ = wire.read_trajectory_values(data)
+            axis = _axis(topic)
+            self.blocks[axis] += 1
+            table = self.setpoint[axis]
+            for t, value in zip(times, pos[::len(names)] if names else ()):     # the first joint's column
                 self._put(table, start + t, value, topic)
         else:
             return False

@@ -411,20 +411,27 @@ _TRAJECTORIES: dict = {}
 def read_trajectory(data):
     """(stamp ns, joint names, times ns (m,) int64, position (m,n), velocity, accel) of a
     trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
+    stamp, names, times, p, v, a = read_trajectory_values(data)
+    m, n = len(times), len(names)
+
+    def stack(values):
+        return np.array(values, dtype=float).reshape((m, n) if len(values) == m * n else (0, n))
+    return stamp, list(names), np.array(times, dtype=np.int64), stack(p), stack(v), stack(a)
+
+
+def read_trajectory_values(data):
+    """read_trajectory() without arrays: (stamp ns, names tuple, times ns list, position,
+    velocity, accel), each rate a flat tuple of the m x n values point by point, () when it is
+    missing from any point (a follower block's callback wants a few floats, not arrays)."""
     data = bytes(data)
     lay, got = _fast(_TRAJECTORIES, data, raw=True)
     if got is not None:
-        names, m = list(lay.names), lay.items[0][1]
         p, v, a, times = (column(got) for column in lay.columns)
-
-        def flat(values):       # a rate absent from the points: (0, n), as below
-            n = len(names)
-            return np.array(values, dtype=float).reshape((m, n) if len(values) == m * n else (0, n))
-        return _fast_stamp(data), names, np.array(times, dtype=np.int64), flat(p), flat(v), flat(a)
+        return _fast_stamp(data), lay.names, times, p, v, a
     r = _Reader(data, 'trajectory_msgs/JointTrajectory')
     stamp = r.stamp()
     frame = r.string()
-    names = r.strings()
+    names = tuple(r.strings())
     rows = {'p': [], 'v': [], 'a': []}
     times, effort = [], 0
     for _ in range(r.count()):
@@ -432,19 +439,17 @@ def read_trajectory(data):
             rows[key].append(r.doubles())
         effort += len(r.doubles())
         times.append(r.stamp())
-    n_ = len(names)
+    n = len(names)
     # The fast layout holds when every point has the same shape: positions of every joint,
     # velocities and accelerations all present or all absent, no effort.
     shapes = {key: {len(v) for v in rows[key]} for key in 'pva'}
-    if times and not effort and shapes['p'] == {n_} and all(shapes[k] in ({0}, {n_}) for k in 'va'):
-        has = (shapes['v'] == {n_} and n_ > 0, shapes['a'] == {n_} and n_ > 0)
-        _learn(_TRAJECTORIES, data, lambda: _trajectory_layout(frame, tuple(names), len(times), has))
-    n, m = len(names), len(times)
+    if times and not effort and shapes['p'] == {n} and all(shapes[k] in ({0}, {n}) for k in 'va'):
+        has = (shapes['v'] == {n} and n > 0, shapes['a'] == {n} and n > 0)
+        _learn(_TRAJECTORIES, data, lambda: _trajectory_layout(frame, names, len(times), has))
 
-    def stack(key):
+    def flat(key):
         got_rows = rows[key]
-        if m == 0 or any(len(v) != n for v in got_rows):
-            return np.empty((0, n))
-        return np.array(got_rows, dtype=float).reshape(m, n)
-
-    return stamp, names, np.array(times, dtype=np.int64), stack('p'), stack('v'), stack('a')
+        if not times or any(len(v) != n for v in got_rows):
+            return ()
+        return tuple(x for row in got_rows for x in row)
+    return stamp, names, times, flat('p'), flat('v'), flat('a')

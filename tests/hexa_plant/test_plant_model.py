@@ -156,6 +156,13 @@ def test_error_model_switches():
     assert {k: type(v) for k, v in ErrorModel.off().to_dict().items()} == \
         {k: type(v) for k, v in ErrorModel().to_dict().items()}
     assert type(ErrorModel.only('sensor').fkp_iterations) is int
+    given = ErrorModel().replace(sensor_max_mm=0, fkp_iterations=np.int64(2), oa_max_mm=np.float32(0.5))
+    assert (type(given.sensor_max_mm), type(given.fkp_iterations), type(given.oa_max_mm)) == (float, int, float)
+    assert given.fkp_iterations == 2 and given.oa_max_mm == 0.5
+    with pytest.raises(ValueError, match='fkp_iterations must be a whole number, got 1.5'):
+        ErrorModel(fkp_iterations=1.5)
+    with pytest.raises(ValueError, match="sensor_max_mm must be a number, got 'x'"):
+        ErrorModel(sensor_max_mm='x')
     assert ErrorModel().enabled() == list(SOURCES)
     assert ErrorModel.only('sensor', 'async').enabled() == ['sensor', 'async']
     with pytest.raises(ValueError, match='unknown error source'):

@@ -9,6 +9,7 @@ off never changes the draws of another.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,11 +50,25 @@ class ErrorModel:
     #: Asynchronous axis updates: axis i updates late by a skew drawn once in [0, max].
     axis_skew_max_s: float = 5e-6
 
+    def __post_init__(self):
+        # Every field keeps its declared type, whatever it was given (0 from --set or a sweep):
+        # the graph hands them to the plant as typed ROS parameters, and a double parameter
+        # refuses an integer. A count must be a whole number.
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ValueError(f'{f.name} must be a number, got {value!r}')
+            if isinstance(f.default, int):
+                if value != int(value):
+                    raise ValueError(f'{f.name} must be a whole number, got {value!r}')
+                value = int(value)
+            else:
+                value = float(value)
+            object.__setattr__(self, f.name, value)
+
     @classmethod
     def off(cls) -> 'ErrorModel':
-        # zero of each field's own type: a float parameter of a node must not become an integer
-        defaults = cls()
-        return cls(**{f: type(getattr(defaults, f))(0) for names in SOURCES.values() for f in names})
+        return cls(**{f: 0 for names in SOURCES.values() for f in names})
 
     @classmethod
     def only(cls, *sources: str) -> 'ErrorModel':

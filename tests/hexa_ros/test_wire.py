@@ -54,8 +54,9 @@ def test_pose_stamped_both_ways(stamp, frame, xyz):
     s, p, q = conversions.pose_arrays(msg)
     assert s == stamp and msg.header.frame_id == frame
     assert bits(p) == bits(xyz[:3]) and bits(q) == bits(xyz[3:])
-    s2, f2, p2, q2 = wire.read_pose_stamped(serialize_message(msg))
-    assert (s2, f2) == (stamp, frame) and bits(p2) == bits(xyz[:3]) and bits(q2) == bits(xyz[3:])
+    for data in (serialize_message(msg), ours, ours):   # the first read learns the layout
+        s2, f2, p2, q2 = wire.read_pose_stamped(data)
+        assert (s2, f2) == (stamp, frame) and bits(p2) == bits(xyz[:3]) and bits(q2) == bits(xyz[3:])
 
 
 @settings(max_examples=80, deadline=None)

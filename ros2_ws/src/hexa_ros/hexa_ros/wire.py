@@ -64,9 +64,11 @@ class _Layout:
     stamp, then one struct for the rest. items: ('seq', n) a float64 sequence of n, ('count', m)
     a bare uint32, ('time',) an int32 + uint32 pair (a Duration)."""
 
-    __slots__ = ('fixed', 'struct', 'items', 'names', 'columns', 'plan', '_counts_at', '_counts', '_nsec_at')
+    __slots__ = ('frame_id', 'fixed', 'struct', 'items', 'names', 'columns', 'plan', '_counts_at', '_counts',
+                 '_nsec_at')
 
     def __init__(self, frame_id: str, names, items) -> None:
+        self.frame_id = frame_id
         offset = 8                                              # the body after the stamp
         fixed = _string_bytes(frame_id, offset)
         offset += len(fixed)
@@ -396,12 +398,21 @@ class JointStateReader:
         return out
 
 
+_POSES: dict = {}
+
+
 def read_pose_stamped(data):
     """(stamp ns, frame_id, position (3,), quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
-    r = _Reader(bytes(data), 'geometry_msgs/PoseStamped')
-    stamp = r.stamp()
-    frame = r.string()
-    values = np.array(r.doubles(7), dtype=float)
+    data = bytes(data)
+    lay, got = _fast(_POSES, data, raw=True)
+    if got is not None:
+        stamp, frame, values = _fast_stamp(data), lay.frame_id, np.array(got[1:8], dtype=float)
+    else:
+        r = _Reader(data, 'geometry_msgs/PoseStamped')
+        stamp = r.stamp()
+        frame = r.string()
+        values = np.array(r.doubles(7), dtype=float)
+        _learn(_POSES, data, lambda: _pose_layout(frame))
     return stamp, frame, values[:3], values[3:]
 
 

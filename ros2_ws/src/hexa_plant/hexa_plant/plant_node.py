@@ -285,15 +285,15 @@ class PlantNode(Node):
 
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
-        if any(v is END for v in cmds.values()):
-            if not all(v is END for v in cmds.values()):
+        values = [cmds[i] for i in topics.AXES]
+        if END in values:
+            if values.count(END) != len(values):
                 early = [f'servo_{i}' for i, v in cmds.items() if v is END]
                 raise RuntimeError(f'tick {k}: {", ".join(early)} ended the path before the others')
             self._finish()
             self.loop.last_tick = k - 1
             return
-        pos = np.array([cmds[i][0] for i in topics.AXES])
-        vel = np.array([cmds[i][1] for i in topics.AXES])
+        pos, vel = zip(*values)                 # (position, velocity) per axis
         self._move(k, pos, vel)
         self.progress.touch()
         self.clock_owner.publish(k + 1)

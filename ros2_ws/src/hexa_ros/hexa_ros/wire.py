@@ -363,17 +363,24 @@ def read_joint_state(data):
 def read_joint_state_values(data):
     """read_joint_state() with tuples of floats instead of arrays (names a tuple): for the
     per-tick callbacks that want a value or two, not arrays."""
+    return _joint_state_values(data)[1]
+
+
+def _joint_state_values(data):
+    """(the layout data has, read_joint_state_values(data)); the layout is learned when data
+    was read the slow way."""
     data = bytes(data)
     lay, got = _fast(_JOINT_STATES, data)
     if lay is not None:
-        return _fast_stamp(data), lay.names, got[0], got[1], got[2]
+        return lay, (_fast_stamp(data), lay.names, got[0], got[1], got[2])
     r = _Reader(data, 'sensor_msgs/JointState')
     stamp = r.stamp()
     frame = r.string()
     names = tuple(r.strings())
     pos, vel, eff = r.doubles(), r.doubles(), r.doubles()
-    _learn(_JOINT_STATES, data, lambda: _joint_state_layout(frame, names, (len(pos), len(vel), len(eff))))
-    return stamp, names, pos, vel, eff
+    lay = _joint_state_layout(frame, names, (len(pos), len(vel), len(eff)))
+    _learn(_JOINT_STATES, data, lambda: lay)
+    return lay, (stamp, names, pos, vel, eff)
 
 
 class JointStateReader:
@@ -393,8 +400,7 @@ class JointStateReader:
             if values is not None:
                 pos, vel, eff = lay.plan
                 return _fast_stamp(data), lay.names, values[pos], values[vel], values[eff]
-        out = read_joint_state_values(data)
-        self._lay, _ = _fast(_JOINT_STATES, bytes(data), raw=True)
+        self._lay, out = _joint_state_values(data)     # a big-endian message never matches it
         return out
 
 

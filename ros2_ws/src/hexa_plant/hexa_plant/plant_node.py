@@ -276,10 +276,7 @@ class PlantNode(Node):
             rows.append(target)
             ticks.append(tick)
             prev_l, prev_t = target, tick
-        ticks = np.maximum(np.array(ticks), 0)
-        t_s = tick_time_s(ticks // self.N, ticks % self.N, self.p['T_p_s'], self.p['T_s_s'])
-        seed_p, seed_R = self.path_seeds.at(seconds_to_ns(t_s))
-        located = self.core.locate(np.array(rows), seed_p, seed_R)
+        located = self.core.locate(np.array(rows), *self._seed(np.maximum(np.array(ticks), 0)))
         self._last_lengths, self._last_command_tick = prev_l, prev_t
         return located.position_mm[real], located.R[real]
 

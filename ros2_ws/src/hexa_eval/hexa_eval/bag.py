@@ -17,6 +17,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from hexa_eval.runner import SimResult
+from hexa_ros import wire
 
 BAG_VERSION = 9
 TYPESTORE = Stores.ROS2_KILTED
@@ -176,7 +177,7 @@ class TickStreams:
         self.setpoint: dict[int, dict[int, float]] = defaultdict(dict)  # axis -> stamp -> pos
         self.blocks: dict[int, int] = defaultdict(int)                  # axis -> blocks received
         self.duplicates: list[str] = []
-        self._joint_states = defaultdict(_joint_state_reader)          # topic -> wire.JointStateReader
+        self._joint_states = defaultdict(wire.JointStateReader)        # topic -> its reader
 
     def _put(self, table: dict, stamp: int, value, what: str) -> None:
         if stamp in table:
@@ -185,7 +186,6 @@ class TickStreams:
 
     def add(self, topic: str, data, T_s_ns: int | None = None) -> bool:
         """Decode one serialized message of a per-tick topic; False if the topic is not one."""
-        from hexa_ros import wire
         if topic == '/hexa/tool_pose':
             stamp, _, p, q = wire.read_pose_stamped(data)
             self._put(self.pose, stamp, (p, q), topic)
@@ -256,11 +256,6 @@ class TickStreams:
         )
 
 
-def _joint_state_reader():
-    from hexa_ros import wire
-    return wire.JointStateReader()
-
-
 def _axis(topic: str) -> int:
     return int(topic.split('_')[1].split('/')[0])
 
@@ -278,7 +273,6 @@ def analyze_bag(path: str | Path):
     streams; evaluated by hexa_eval.runner.evaluate like `hexa sim` and the evaluator."""
     import time
     from hexa_eval.runner import SimConfig, evaluate, prepare
-    from hexa_ros.wire import WireError
     wall0 = time.perf_counter()
     config_doc = _last_json(path, '/hexa/config')
     if config_doc is None:
@@ -293,7 +287,7 @@ def analyze_bag(path: str | Path):
     try:
         for topic, _, data in read_raw(path):
             streams.add(topic, data)
-    except WireError as exc:
+    except wire.WireError as exc:
         raise BagError(f'{path}: {exc}') from None
     realtime = status.get('mode') == 'realtime'
     ticks = streams.ticks(int(status['T_s_ns']), int(status['t0_ns']), prep.follower.n_per_block,

@@ -429,8 +429,8 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
             nodes.append(node)
             executor.add_node(node)
         if mode == 'lockstep' and executor_name != 'multi':
-            # one /clock subscription drives every clock, and with it every node's clock-jump
-            # callbacks (TickTimer): only where callbacks never run in parallel
+            # one /clock subscription sets every node's clock (and with it the rcl timers' own
+            # jump handling) from one node's callback: only where callbacks never run in parallel
             share_sim_time(nodes)
 
         def spin():

@@ -1,13 +1,10 @@
-"""hexa_ros.runtime: the executors nodes spin on, spin slices, and the composed mode's shared
-/clock subscription; hexa_ros.lockstep's realtime start and timer phase."""
+"""hexa_ros.runtime: the executors nodes spin on, spin slices, and spin slices; hexa_ros.lockstep's realtime start and timer phase."""
 import time
 
 import pytest
 import rclpy
-from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
 
-from hexa_ros import runtime, wire
+from hexa_ros import runtime
 from hexa_ros.lockstep import align_timer, realtime_start_ns
 
 
@@ -36,32 +33,6 @@ def test_executor_kind_comes_from_the_environment(monkeypatch):
     monkeypatch.setenv(runtime.EXECUTOR_ENV, 'fast')
     with pytest.raises(ValueError, match=r"^HEXA_EXECUTOR: 'fast' is not one of events, single, multi$"):
         runtime.executor_kind()
-
-
-def test_shared_sim_time_drives_every_clock_from_one_subscription(ros_context):
-    sim = [Parameter('use_sim_time', value=True)]
-    nodes = [rclpy.create_node(f'clock_user_{i}', context=ros_context, parameter_overrides=sim) for i in range(3)]
-    wall = rclpy.create_node('wall_user', context=ros_context)
-    executor = runtime.make_executor(ros_context, 'events')
-    pub = wall.create_publisher(Clock, '/clock', 10)
-    for n in nodes + [wall]:
-        executor.add_node(n)
-    try:
-        assert len(wall.get_subscriptions_info_by_topic('/clock')) == 3
-        assert runtime.share_sim_time(nodes + [wall]) == 2
-        runtime.spin_slice(executor, 0.3)
-        assert len(wall.get_subscriptions_info_by_topic('/clock')) == 1
-        t_end = time.monotonic() + 5
-        while time.monotonic() < t_end and any(n.get_clock().now().nanoseconds != 7_000_000_123 for n in nodes):
-            pub.publish(wire.clock(7_000_000_123))
-            runtime.spin_slice(executor, 0.05)
-        assert [n.get_clock().now().nanoseconds for n in nodes] == [7_000_000_123] * 3
-        assert all(n.get_parameter('use_sim_time').value for n in nodes)
-        assert wall.get_clock().now().nanoseconds > 10**18          # untouched: system time
-    finally:
-        executor.shutdown()
-        for n in nodes + [wall]:
-            n.destroy_node()
 
 
 def test_realtime_start_is_ahead_and_on_a_block_boundary():

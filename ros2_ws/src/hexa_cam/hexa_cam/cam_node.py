@@ -18,6 +18,7 @@ from hexa_ros import conversions, qos, topics
 from hexa_ros.lockstep import seconds_to_ns
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 
 PARAMS = [
     ParamSpec('task', 'paper-line', 'built-in task name or task/G-code file path'),
@@ -35,6 +36,7 @@ PARAMS = [
 class Cam(Node):
     def __init__(self, **kwargs):
         super().__init__('cam', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         p = declare_all(self, PARAMS)
         task = load_task(p['task'], feed_m_min=p['feed_m_min'] or None)
         machine = load_machine(p['machine'])

@@ -21,6 +21,7 @@ from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import TickGrid, TickLoop, TickTimer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
 # Realtime: blocks published ahead of the one in progress.
@@ -40,6 +41,7 @@ PARAMS = [
 class Follower(Node):
     def __init__(self, **kwargs):
         super().__init__('path_follower', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         self.p = declare_all(self, PARAMS)
         self.realtime = self.p['mode'] == 'realtime'
         self.N = samples_per_interval(self.p['T_p_s'], self.p['T_s_s'])

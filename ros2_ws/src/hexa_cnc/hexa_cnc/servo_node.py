@@ -26,6 +26,7 @@ from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, TickTimer, align_timer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
 END = 'end'
@@ -46,6 +47,7 @@ PARAMS = [
 class Servo(Node):
     def __init__(self, **kwargs):
         super().__init__('servo', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         p = declare_all(self, PARAMS)
         self.axis = p['axis']
         self.realtime = p['mode'] == 'realtime'

@@ -30,6 +30,7 @@ from hexa_eval.runner import SimConfig, evaluate, prepare
 from hexa_ros import conversions, qos, topics
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
 DIAG_PERIOD_S = 0.5
@@ -82,6 +83,7 @@ def unflatten_config(values: dict) -> SimConfig:
 class Evaluator(Node):
     def __init__(self, **kwargs):
         super().__init__('evaluator', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         values = declare_all(self, config_specs())
         self.config = unflatten_config(values)
         self.prep = prepare(self.config)

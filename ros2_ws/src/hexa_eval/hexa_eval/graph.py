@@ -411,7 +411,8 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
     import rclpy
     from hexa_ros.env import apply_loopback_defaults, fresh_domain_id
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import make_executor, share_sim_time, spin_slice, stop_nodes
+    from hexa_ros.runtime import make_executor, spin_slice, stop_nodes
+    from hexa_ros.sim_time import shared_sim_time
     apply_loopback_defaults()
     if domain_id is None:
         domain_id = int(os.environ['ROS_DOMAIN_ID']) if os.environ.get('ROS_DOMAIN_ID') else fresh_domain_id()
@@ -421,17 +422,16 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
     try:
         monitor = RunMonitor(context=ctx)
         executor.add_node(monitor)
-        for s in sorted(specs, key=lambda s: START_ORDER.get(s.name, 2)):
-            try:
-                node = s.factory()(context=ctx, cli_args=ros_args(s, files[s.name]))
-            except Exception as exc:
-                raise GraphError(f'{s.name}: {exc}') from None
-            nodes.append(node)
-            executor.add_node(node)
-        if mode == 'lockstep' and executor_name != 'multi':
-            # one /clock subscription sets every node's clock (and with it the rcl timers' own
-            # jump handling) from one node's callback: only where callbacks never run in parallel
-            share_sim_time(nodes)
+        # one /clock subscription and one clock per node kind (the rcl timers' jump handling runs
+        # in the source node's callback): only where callbacks never run in parallel
+        with shared_sim_time(enabled=mode == 'lockstep' and executor_name != 'multi'):
+            for s in sorted(specs, key=lambda s: START_ORDER.get(s.name, 2)):
+                try:
+                    node = s.factory()(context=ctx, cli_args=ros_args(s, files[s.name]))
+                except Exception as exc:
+                    raise GraphError(f'{s.name}: {exc}') from None
+                nodes.append(node)
+                executor.add_node(node)
 
         def spin():
             try:

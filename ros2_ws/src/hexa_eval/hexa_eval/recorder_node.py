@@ -20,6 +20,7 @@ from hexa_eval.bag import BagWriter
 from hexa_ros import qos, topics
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
 SCAN_PERIOD_S = 0.1
@@ -46,6 +47,7 @@ def observer_qos(publisher_infos) -> QoSProfile:
 class Recorder(Node):
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         p = declare_all(self, PARAMS)
         if not p['bag_dir']:
             raise ValueError('recorder: bag_dir: must name the directory of the new bag')

@@ -49,6 +49,7 @@ from hexa_ros.lockstep import (PLANT_PHASE, WATCHDOG_S, ClockOwner, Inbox, Stopw
                                TickTimer, align_timer, block_ticks, realtime_start_ns, tick_time_s)
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
+from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
 STATUS_PERIOD_S = 0.25
@@ -92,6 +93,7 @@ PARAMS = [
 class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
+        setup_sim_time(self)            # before any timer: how /clock is read (hexa_ros.sim_time)
         self.p = p = declare_all(self, PARAMS)
         self.realtime = p['mode'] == 'realtime'
         self.N = block_ticks(p['T_p_s'], p['T_s_s'])

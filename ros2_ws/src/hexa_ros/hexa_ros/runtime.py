@@ -55,28 +55,6 @@ def make_executor(context=None, kind: str | None = None):
     return SingleThreadedExecutor(context=context)
 
 
-def share_sim_time(nodes) -> int:
-    """Composed mode: one /clock subscription for all nodes of the process instead of one each.
-
-    Every node with use_sim_time has its own TimeSource subscribed to /clock, so each clock
-    tick costs one delivery per node. Here the first such node's TimeSource drives every
-    other node's clock (rclpy's TimeSource.attach_clock) and the others drop their
-    subscriptions; the nodes' use_sim_time stays true. Returns the subscriptions removed.
-    rclpy keeps the TimeSource private (Node._time_source): without it nothing is shared.
-    The clocks' jump callbacks then run in the first node's callbacks: single-threaded
-    executors only.
-    """
-    sources = [(n, getattr(n, '_time_source', None)) for n in nodes]
-    sources = [(n, ts) for n, ts in sources if ts is not None and ts.ros_time_is_active]
-    if len(sources) < 2:
-        return 0
-    shared = sources[0][1]
-    for node, ts in sources[1:]:
-        ts.ros_time_is_active = False          # drops its /clock subscription
-        shared.attach_clock(node.get_clock())  # ... and the shared one drives the clock
-    return len(sources) - 1
-
-
 class StopFlag:
     """Set by SIGINT/SIGTERM (or by code); checked between executor slices."""
 

@@ -2,13 +2,13 @@
 
 It reads the streams the metrics need, /hexa/tool_pose and /hexa/true_joint_states, and
 those of the servos' following error, /hexa/joint_states and the set-point blocks, raw with
-reliable keep-all QoS (it is not in the lock-step barrier), decoded by
-hexa_ros.wire as `hexa analyze` decodes a bag. Every DIAG_PERIOD_S it evaluates the ticks
-completed since the last report and publishes /hexa/diagnostics; when the plant reports
-'done' and every tick it stepped has arrived it evaluates the whole run with
-hexa_eval.runner.evaluate (the function `hexa sim` and `hexa analyze` use) and publishes
-/hexa/summary (JSON, transient_local). It also publishes the run's SimConfig on
-/hexa/config so a bag alone can be analysed."""
+reliable keep-all QoS, in batches every TAKE_PERIOD_S (hexa_ros.batch: it is not in the
+lock-step barrier), decoded by hexa_ros.wire as `hexa analyze` decodes a bag. Every
+DIAG_PERIOD_S it evaluates the ticks completed since the last report and publishes
+/hexa/diagnostics; when the plant reports 'done' and every tick it stepped has arrived it
+evaluates the whole run with hexa_eval.runner.evaluate (the function `hexa sim` and
+`hexa analyze` use) and publishes /hexa/summary (JSON, transient_local). It also publishes
+the run's SimConfig on /hexa/config so a bag alone can be analysed."""
 from __future__ import annotations
 
 import json
@@ -28,6 +28,7 @@ from hexa_eval.bag import BagError, RunResult, TickStreams, task_feed_m_min
 from hexa_eval.metrics import MetricsError
 from hexa_eval.runner import SimConfig, evaluate, prepare
 from hexa_ros import conversions, qos, topics
+from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
@@ -101,18 +102,22 @@ class Evaluator(Node):
         streams = [(PoseStamped, topics.TOOL_POSE), (JointState, topics.TRUE_JOINT_STATES),
                    (JointState, topics.JOINT_STATES)]          # + set-points: the servos' following error
         streams += [(JointTrajectory, topics.axis_setpoint(i)) for i in topics.AXES]
+        self._streams_in = BatchReader(self)
         for msg_type, name in streams:
-            self.create_subscription(msg_type, name, self._collect(name), qos.OBSERVER, raw=True)
+            self._streams_in.subscribe(msg_type, name, qos.OBSERVER)
         self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, DIAG_PERIOD_S, self._diagnose, clock=steady)
+        self._take_timer = create_timer(self, TAKE_PERIOD_S, self._take, clock=steady)
 
-    def _collect(self, name: str):
-        def on_message(data: bytes) -> None:
-            self.streams.add(name, data)
-            if self.status is not None and self.status.get('state') == 'done':
-                self._maybe_finish()
-        return on_message
+    def _take(self) -> None:
+        add = self.streams.add
+        if self._streams_in.take_all(lambda name, data, _received_ns: add(name, data)):
+            self._maybe_finish()
+
+    def destroy_node(self):
+        self._streams_in.destroy()
+        return super().destroy_node()
 
     def _on_status(self, msg: String) -> None:
         doc = json.loads(msg.data)

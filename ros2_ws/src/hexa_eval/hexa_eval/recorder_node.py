@@ -2,7 +2,9 @@
 
 Topics are discovered as they appear; each is read raw (the serialized bytes are written
 as delivered) with reliable keep-all QoS and the durability its publishers offer, so
-transient_local streams arrive complete even when the recorder matched late. The bag is
+transient_local streams arrive complete even when the recorder matched late. Samples are
+taken in batches every TAKE_PERIOD_S (hexa_ros.batch), written in the order they were
+received, stamped with their reception time. The bag is
 closed when the run's summary has been recorded and the subscriptions have been quiet
 for QUIET_SCANS scan periods, or on SIGINT/SIGTERM after draining; either way it opens.
 """
@@ -18,6 +20,7 @@ from std_msgs.msg import String
 
 from hexa_eval.bag import BagWriter
 from hexa_ros import qos, topics
+from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
@@ -53,7 +56,7 @@ class Recorder(Node):
             raise ValueError('recorder: bag_dir: must name the directory of the new bag')
         self.prefixes = tuple(p['prefixes'])
         self.writer = BagWriter(p['bag_dir'])
-        self._subs = {}
+        self._in = BatchReader(self)
         self._received = 0
         self._seen_at_scan = 0
         self._quiet_scans = 0
@@ -61,6 +64,7 @@ class Recorder(Node):
         self._status_pub = self.create_publisher(String, topics.RECORDER_STATUS, qos.STATUS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, SCAN_PERIOD_S, self._scan, clock=steady)
+        self._take_timer = create_timer(self, TAKE_PERIOD_S, self._take, clock=steady)
 
     @property
     def closed(self) -> bool:
@@ -73,29 +77,32 @@ class Recorder(Node):
         if self.closed:
             return
         for name, types in self.get_topic_names_and_types():
-            if name in self._subs or not self._wanted(name):
+            if name in self._in.topics or not self._wanted(name):
                 continue
             infos = self.get_publishers_info_by_topic(name)
             if not infos:
                 continue
             self.writer.add_topic(name, types[0])
-            self._subs[name] = self.create_subscription(
-                _type_of(types[0]), name, self._make_callback(name), observer_qos(infos), raw=True)
+            self._in.subscribe(_type_of(types[0]), name, observer_qos(infos))
         quiet = self._received == self._seen_at_scan
         self._seen_at_scan = self._received
         self._quiet_scans = self._quiet_scans + 1 if quiet else 0
         if self._summary_seen and self._quiet_scans >= QUIET_SCANS:
             self.close()
 
-    def _make_callback(self, topic: str):
-        def on_message(data: bytes) -> None:
-            if self.closed:
-                return
-            self.writer.write(topic, time.time_ns(), data)
-            self._received += 1
+    def _take(self) -> int:
+        """Write every waiting sample, in the order received; how many."""
+        if self.closed:
+            return 0
+        batch = []
+        self._in.take_all(lambda topic, data, received_ns: batch.append((received_ns, topic, data)))
+        batch.sort(key=lambda sample: sample[0])
+        for received_ns, topic, data in batch:
+            self.writer.write(topic, received_ns, data)
             if topic == topics.SUMMARY:
                 self._summary_seen = True
-        return on_message
+        self._received += len(batch)
+        return len(batch)
 
     def close(self) -> None:
         if self.closed:
@@ -111,10 +118,13 @@ class Recorder(Node):
         t_end = time.monotonic() + DRAIN_LIMIT_S
         idle = 0
         while idle < QUIET_SCANS and time.monotonic() < t_end:
-            before = self._received
-            executor.spin_once(timeout_sec=SCAN_PERIOD_S / 2)
-            idle = idle + 1 if self._received == before else 0
+            idle = 0 if self._take() else idle + 1
+            time.sleep(SCAN_PERIOD_S / 2)
         self.close()
+
+    def destroy_node(self):
+        self._in.destroy()
+        return super().destroy_node()
 
 
 def _type_of(name: str):

@@ -57,6 +57,8 @@ def test_pose_stamped_both_ways(stamp, frame, xyz):
     for data in (serialize_message(msg), ours, ours):   # the first read learns the layout
         s2, f2, p2, q2 = wire.read_pose_stamped(data)
         assert (s2, f2) == (stamp, frame) and bits(p2) == bits(xyz[:3]) and bits(q2) == bits(xyz[3:])
+        s3, f3, values = wire.read_pose_stamped_values(data)
+        assert (s3, f3) == (stamp, frame) and type(values) is tuple and bits(values) == bits(xyz)
 
 
 @settings(max_examples=80, deadline=None)

@@ -170,7 +170,7 @@ class TickStreams:
     Every stream goes through hexa_ros.wire, the decoder of the raw bytes the nodes send."""
 
     def __init__(self) -> None:
-        self.pose: dict[int, tuple] = {}          # stamp -> (position (3,), quaternion (4,))
+        self.pose: dict[int, tuple] = {}          # stamp -> (x, y, z, qx, qy, qz, qw)
         self.sampled: dict[int, tuple] = {}       # /hexa/true_joint_states position
         self.measured: dict[int, tuple] = {}
         self.command: dict[int, dict[int, tuple]] = defaultdict(dict)   # axis -> stamp -> (pos, vel)
@@ -187,8 +187,8 @@ class TickStreams:
     def add(self, topic: str, data, T_s_ns: int | None = None) -> bool:
         """Decode one serialized message of a per-tick topic; False if the topic is not one."""
         if topic == '/hexa/tool_pose':
-            stamp, _, p, q = wire.read_pose_stamped(data)
-            self._put(self.pose, stamp, (p, q), topic)
+            stamp, _, values = wire.read_pose_stamped_values(data)
+            self._put(self.pose, stamp, values, topic)
         elif topic == '/hexa/true_joint_states':       # tuples, stacked into arrays by ticks()
             stamp, _, pos, _, _ = self._joint_states[topic].read(data)
             self._put(self.sampled, stamp, pos, topic)
@@ -244,6 +244,7 @@ class TickStreams:
             return out
 
         measured = np.array([self.measured.get(s, np.full(N_AXES, np.nan)) for s in stamps])
+        pose = np.array([self.pose[s] for s in stamps], dtype=float).reshape(n, 7)
         return Ticks(
             t_s=np.asarray(tick_time_s(k // n_per_block, k % n_per_block, T_p_s, T_s_s), dtype=float),
             setpoint_mm=axes(self.setpoint, lambda v: v),
@@ -251,8 +252,8 @@ class TickStreams:
             command_mm_s=axes(self.command, lambda v: v[1]),
             measured_mm=measured.reshape(n, N_AXES),
             sampled_mm=np.array([self.sampled[s] for s in stamps]),
-            position_mm=np.array([self.pose[s][0] for s in stamps]),
-            quaternion=np.array([self.pose[s][1] for s in stamps]),
+            position_mm=np.ascontiguousarray(pose[:, :3]),
+            quaternion=np.ascontiguousarray(pose[:, 3:]),
         )
 
 

@@ -409,17 +409,23 @@ _POSES: dict = {}
 
 def read_pose_stamped(data):
     """(stamp ns, frame_id, position (3,), quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
+    stamp, frame, values = read_pose_stamped_values(data)
+    values = np.array(values, dtype=float)
+    return stamp, frame, values[:3], values[3:]
+
+
+def read_pose_stamped_values(data):
+    """(stamp ns, frame_id, (x, y, z, qx, qy, qz, qw)): read_pose_stamped() without arrays."""
     data = bytes(data)
     lay, got = _fast(_POSES, data, raw=True)
     if got is not None:
-        stamp, frame, values = _fast_stamp(data), lay.frame_id, np.array(got[1:8], dtype=float)
-    else:
-        r = _Reader(data, 'geometry_msgs/PoseStamped')
-        stamp = r.stamp()
-        frame = r.string()
-        values = np.array(r.doubles(7), dtype=float)
-        _learn(_POSES, data, lambda: _pose_layout(frame))
-    return stamp, frame, values[:3], values[3:]
+        return _fast_stamp(data), lay.frame_id, got[1:8]
+    r = _Reader(data, 'geometry_msgs/PoseStamped')
+    stamp = r.stamp()
+    frame = r.string()
+    values = r.doubles(7)
+    _learn(_POSES, data, lambda: _pose_layout(frame))
+    return stamp, frame, values
 
 
 _TRAJECTORIES: dict = {}

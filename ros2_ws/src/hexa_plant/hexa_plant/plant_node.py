@@ -220,12 +220,19 @@ class PlantNode(Node):
         return self.path_seeds.at(seconds_to_ns(t_s))
 
     def _move(self, k: int, pos, vel, commanded_tick: int | None = None) -> None:
-        """Axes and sensors for tick k; the pose follows per block or per tick."""
+        """Axes and sensors for tick k, then what the observers read (_observe)."""
+        self._observe(k, self._move_axes(k, pos, vel), commanded_tick)
+
+    def _move_axes(self, k: int, pos, vel):
+        """Axes and sensors for tick k; publishes the measurement (the servos' input)."""
         motion = self.core.move(pos, vel)
-        stamp = self.grid.stamp_ns(k)
-        self._pub_js.publish(self._write_measured.write(stamp, motion.measured_mm[0].tolist()))
+        self._pub_js.publish(self._write_measured.write(self.grid.stamp_ns(k), motion.measured_mm[0].tolist()))
+        return motion
+
+    def _observe(self, k: int, motion, commanded_tick: int | None = None) -> None:
+        """True lengths for tick k; the pose follows per block or per tick (observers only)."""
         true = motion.sampled_mm[0].tolist() + motion.actual_mm[0].tolist()
-        self._pub_true.publish(self._write_true.write(stamp, true))
+        self._pub_true.publish(self._write_true.write(self.grid.stamp_ns(k), true))
         self._pending.append((k, motion.sampled_mm[0], k if commanded_tick is None else commanded_tick))
         self.n_stepped += 1
         if self.n_stepped == self.N + 1:
@@ -293,9 +300,13 @@ class PlantNode(Node):
             self.loop.last_tick = k - 1
             return
         pos, vel = zip(*values)                 # (position, velocity) per axis
-        self._move(k, pos, vel)
-        self.progress.touch()
+        motion = self._move_axes(k, pos, vel)
+        # The next tick as soon as the servos have their input: what only the observers read
+        # (true lengths, a block's poses and its FKP) is not in the barrier, and one process per
+        # node overlaps it with the servos' next tick.
         self.clock_owner.publish(k + 1)
+        self._observe(k, motion)
+        self.progress.touch()
 
     def _on_realtime_timer(self) -> None:
         if not self.started or self.done or self.finishing:

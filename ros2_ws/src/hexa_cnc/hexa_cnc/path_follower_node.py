@@ -1,10 +1,11 @@
 """path_follower: interpolates the set-point table, one block of N = floor(T_p/T_s) points
 per axis every T_p, on /hexa/axis_<i>/setpoint stamped with the block's first tick.
 
-Lock-step: the T_p timer runs on /clock; block j is published when the timer has fired for
-tick j*N and the table has arrived. Realtime: the timer runs on the wall clock, t0 comes from
-the plant's /hexa/status, and block j goes out one T_p ahead (at (j-1) T_p), so a servo holds
-it when its tick comes. After the last block an empty trajectory stamped at the next block
+Block j goes out one T_p ahead (at (j-1) T_p), so a servo holds it when its tick comes, as a
+CNC's interpolator runs ahead of its axes. Lock-step: the T_p timer runs on /clock; when it has
+fired for tick j*N and the table has arrived, blocks up to j+1 are out, and no tick waits for
+the follower (one process per node: the block boundary costs no hop through this node).
+Realtime: the timer runs on the wall clock and t0 comes from the plant's /hexa/status. After the last block an empty trajectory stamped at the next block
 start marks the end of the path. Blocks are raw CDR (hexa_ros.wire)."""
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
-# Realtime: blocks published ahead of the one in progress.
-REALTIME_LOOKAHEAD_BLOCKS = 1
+# Blocks published ahead of the one in progress (the blocks do not depend on feedback).
+LOOKAHEAD_BLOCKS = 1
 
 PARAMS = [
     ParamSpec('order', 3, 'interpolation order', choices=(1, 2, 21, 3, 5)),
@@ -47,7 +48,7 @@ class Follower(Node):
         self.N = samples_per_interval(self.p['T_p_s'], self.p['T_s_s'])
         self.ticks = TickGrid.from_periods(self.p['T_s_s'], self.N)
         self.follower = None
-        self.next_block = 0           # realtime: the next block to publish
+        self.next_block = 0           # the next block to publish
         self.started = not self.realtime
         self._times = [u * self.ticks.T_s_ns for u in range(self.N)]
         control = qos.control(self.p['mode'], self.p['T_p_s'])
@@ -59,7 +60,7 @@ class Follower(Node):
             self._timer = create_timer(self, self.p['T_p_s'], self._on_realtime_timer)
         else:
             block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
-            self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_block)
+            self.loop = TickLoop(block_grid, ready=lambda j: self.follower is not None, act=self._publish_ahead)
             self._ticker = TickTimer(self, self.ticks.block_ns, self.loop.fire)
 
     def _on_table(self, msg: JointTrajectory) -> None:
@@ -73,6 +74,12 @@ class Follower(Node):
         if not self.realtime:
             self.loop.last_tick = self.follower.n_blocks
             self.loop.pump()
+
+    def _publish_ahead(self, j: int) -> None:
+        """Every block up to j + LOOKAHEAD_BLOCKS (and the end marker) not yet published."""
+        while self.next_block <= min(j + LOOKAHEAD_BLOCKS, self.follower.n_blocks):
+            self._publish_block(self.next_block)
+            self.next_block += 1
 
     def _publish_block(self, j: int) -> None:
         stamp = self.ticks.stamp_ns(j * self.N)
@@ -96,10 +103,7 @@ class Follower(Node):
     def _on_realtime_timer(self) -> None:
         if not self.started or self.follower is None:
             return
-        current = (time.time_ns() - self.ticks.t0_ns) // self.ticks.block_ns
-        while self.next_block <= min(current + REALTIME_LOOKAHEAD_BLOCKS, self.follower.n_blocks):
-            self._publish_block(self.next_block)
-            self.next_block += 1
+        self._publish_ahead((time.time_ns() - self.ticks.t0_ns) // self.ticks.block_ns)
 
 
 def main(argv=None) -> int:

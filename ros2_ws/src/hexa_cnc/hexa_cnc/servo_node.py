@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cnc.follower import samples_per_interval
 from hexa_cnc.servo import IdealServo, PidServo
-from hexa_ros import conversions, qos, topics, wire
+from hexa_ros import conversions, fanout, qos, topics, wire
 from hexa_ros.lockstep import SERVO_PHASE, TickGrid, TickLoop, TickTimer, align_timer
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
@@ -68,7 +68,8 @@ class Servo(Node):
         self._pub = self.create_publisher(JointState, topics.axis_command(self.axis), control)
         self.create_subscription(JointTrajectory, topics.axis_setpoint(self.axis), self._on_block,
                                  qos.control(p['mode'], p['T_p_s']), raw=True)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_measured, control, raw=True)
+        # composed: one /joint_states subscription for the six servos (hexa_ros.fanout)
+        fanout.subscribe(self, JointState, topics.JOINT_STATES, self._on_measured, control, raw=True)
         if self.realtime:
             self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
             self._timer = create_timer(self, p['T_s_s'], self._on_realtime_timer)

@@ -39,7 +39,8 @@ CALLBACK_HANG_S = 45.0
 START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
 # Readers the plant waits for before tick 0: six servos and the evaluator (and the recorder)
 # read /hexa/joint_states; the evaluator (and the recorder) read /hexa/tool_pose.
-JOINT_STATE_READERS = 7
+JOINT_STATE_OBSERVERS = 1                   # the evaluator (+ the recorder when recording)
+JOINT_STATE_READERS = 6 + JOINT_STATE_OBSERVERS
 TOOL_POSE_READERS = 1
 
 
@@ -73,9 +74,10 @@ class NodeSpec:
 
 
 def node_plan(config: SimConfig, *, mode: str, bag_dir: Path | None, replace: dict[str, str] | None = None,
-              fkp_batch: str = 'block') -> list[NodeSpec]:
+              fkp_batch: str = 'block', shared_servo_input: bool = False) -> list[NodeSpec]:
     """The run's nodes with their parameters (what the generated YAML files hold); the
-    recorder only when there is a bag to write."""
+    recorder only when there is a bag to write. shared_servo_input: the servos read
+    /hexa/joint_states through one subscription (composed, hexa_ros.fanout)."""
     from hexa_eval.evaluator_node import flatten_config
     c = config
     # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
@@ -99,7 +101,8 @@ def node_plan(config: SimConfig, *, mode: str, bag_dir: Path | None, replace: di
                      'T_p_s': c.T_p_s, 'T_s_s': c.T_s_s, 'kp_1_s': float(g.kp_1_s), 'ki_1_s2': float(g.ki_1_s2),
                      'kd': float(g.kd), 'kff': float(g.kff), 'mode': mode}))
     plant = {**sim, 'machine': c.machine, 'seed': c.seed, 'T_p_s': c.T_p_s, 'T_s_s': c.T_s_s, 'servo': c.servo,
-             'expected_readers': JOINT_STATE_READERS + (bag_dir is not None),
+             'expected_readers': ((1 + JOINT_STATE_OBSERVERS) if shared_servo_input else JOINT_STATE_READERS)
+                                 + (bag_dir is not None),
              'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),
              'fkp_batch': fkp_batch, 'mode': mode}
     plant.update({f'errors.{k}': (float(v) if isinstance(v, float) else v) for k, v in e.to_dict().items()})
@@ -255,7 +258,8 @@ def run_graph(config: SimConfig, *, mode: str = 'lockstep', composed: bool = Fal
         raise GraphError(f'{bag}: bag directory already exists')
     work = Path(tempfile.mkdtemp(prefix='hexa-run-'))
     try:
-        specs = node_plan(config, mode=mode, bag_dir=bag, replace=replace, fkp_batch=fkp_batch)
+        specs = node_plan(config, mode=mode, bag_dir=bag, replace=replace, fkp_batch=fkp_batch,
+                          shared_servo_input=composed and _serial(executor))
         files = {s.name: write_params(work, s) for s in specs}
         if composed:
             summary_doc = _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor, mode,
@@ -406,12 +410,18 @@ class _CallbackWatch:
                 signal.pthread_kill(self._main, self.HANG_SIGNAL)
 
 
+def _serial(executor_name: str) -> bool:
+    """Whether an executor never runs two callbacks at once (what composed sharing needs)."""
+    return executor_name != 'multi'
+
+
 def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_name, mode,
                   recording: bool) -> dict:
     import rclpy
     from hexa_ros.env import apply_loopback_defaults, fresh_domain_id
     from hexa_ros.monitor import RunMonitor
     from hexa_ros.runtime import make_executor, spin_slice, stop_nodes
+    from hexa_ros.fanout import shared_subscriptions
     from hexa_ros.sim_time import shared_sim_time
     apply_loopback_defaults()
     if domain_id is None:
@@ -422,9 +432,10 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
     try:
         monitor = RunMonitor(context=ctx)
         executor.add_node(monitor)
-        # one /clock subscription and one clock per node kind (the rcl timers' jump handling runs
-        # in the source node's callback): only where callbacks never run in parallel
-        with shared_sim_time(enabled=mode == 'lockstep' and executor_name != 'multi'):
+        # one /clock subscription and one clock per node kind, one /joint_states subscription for
+        # the servos (callbacks run from one node's): only where callbacks never run in parallel
+        serial = _serial(executor_name)
+        with shared_sim_time(enabled=mode == 'lockstep' and serial), shared_subscriptions(enabled=serial):
             for s in sorted(specs, key=lambda s: START_ORDER.get(s.name, 2)):
                 try:
                     node = s.factory()(context=ctx, cli_args=ros_args(s, files[s.name]))

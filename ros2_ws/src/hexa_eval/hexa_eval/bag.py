@@ -8,6 +8,7 @@ standard message definitions, so `ros2 bag info/play` and MCAP tools read the ba
 from __future__ import annotations
 
 import json
+import math
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -234,22 +235,28 @@ class TickStreams:
             missing = sorted(set(range(int(k.max()) + 1)) - set(k.tolist()))[:3]
             raise BagError(f'/hexa/tool_pose: ticks missing (first missing ticks {missing})')
 
-        def axes(table, pick):
-            out = np.full((n, N_AXES), np.nan)
+        nan = math.nan
+
+        def axes(table, field=None):
+            """(n, 6): per axis, the value at each stamp (field of a tuple value), NaN where none.
+            One list per axis, then one array: the live diagnostics run this in the executor."""
+            cols = []
             for i in range(1, N_AXES + 1):
                 col = table.get(i, {})
-                for j, s in enumerate(stamps):
-                    if s in col:
-                        out[j, i - 1] = pick(col[s])
-            return out
+                if field is None:
+                    cols.append([col.get(s, nan) for s in stamps])
+                else:
+                    cols.append([col[s][field] if s in col else nan for s in stamps])
+            return np.array(cols, dtype=float).T.copy()
 
-        measured = np.array([self.measured.get(s, np.full(N_AXES, np.nan)) for s in stamps])
+        no_row = (nan,) * N_AXES
+        measured = np.array([self.measured.get(s, no_row) for s in stamps], dtype=float)
         pose = np.array([self.pose[s] for s in stamps], dtype=float).reshape(n, 7)
         return Ticks(
             t_s=np.asarray(tick_time_s(k // n_per_block, k % n_per_block, T_p_s, T_s_s), dtype=float),
-            setpoint_mm=axes(self.setpoint, lambda v: v),
-            command_mm=axes(self.command, lambda v: v[0]),
-            command_mm_s=axes(self.command, lambda v: v[1]),
+            setpoint_mm=axes(self.setpoint),
+            command_mm=axes(self.command, 0),
+            command_mm_s=axes(self.command, 1),
             measured_mm=measured.reshape(n, N_AXES),
             sampled_mm=np.array([self.sampled[s] for s in stamps]),
             position_mm=np.ascontiguousarray(pose[:, :3]),

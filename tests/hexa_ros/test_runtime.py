@@ -1,4 +1,8 @@
-"""hexa_ros.runtime: the executors nodes spin on, spin slices, and spin slices; hexa_ros.lockstep's realtime start and timer phase."""
+"""hexa_ros.runtime: the executors nodes spin on, spin slices, the scheduling policy of a node
+process; hexa_ros.lockstep's realtime start and timer phase."""
+import os
+import subprocess
+import sys
 import time
 
 import pytest
@@ -58,3 +62,18 @@ def test_align_timer_sets_the_phase_of_a_wall_timer(ros_context):
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+@pytest.mark.parametrize('policy, expected', [('batch', 'SCHED_BATCH'), ('normal', 'SCHED_OTHER'),
+                                              ('', 'SCHED_OTHER')])
+def test_hexa_sched_sets_the_process_policy(policy, expected):
+    code = ('import os; from hexa_ros import runtime; print(runtime.apply_scheduling(), '
+            'os.sched_getscheduler(0) == getattr(os, %r))' % expected)
+    out = subprocess.run([sys.executable, '-c', code], env={**os.environ, runtime.SCHED_ENV: policy},
+                         capture_output=True, text=True, check=True).stdout.split()
+    assert out == [policy or 'normal', 'True']
+
+
+def test_an_unknown_hexa_sched_is_refused():
+    with pytest.raises(ValueError, match=r"^HEXA_SCHED: 'fifo' is not one of normal, batch$"):
+        runtime.apply_scheduling({runtime.SCHED_ENV: 'fifo'})

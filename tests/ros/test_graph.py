@@ -82,9 +82,13 @@ def sim(short):
 @pytest.fixture(scope='module')
 def process_run(tmp_path_factory, short):
     bag = tmp_path_factory.mktemp('proc') / 'bag'
-    pids = {}
-    result = run_graph(short, bag_dir=bag, on_started=pids.update)
-    return result, bag, pids
+    pids, policies = {}, {}
+
+    def progress(done, total):      # while ticking: every node process has set its policy
+        if done > 0 and not policies:
+            policies.update({name: os.sched_getscheduler(pid) for name, pid in pids.items()})
+    result = run_graph(short, bag_dir=bag, on_started=pids.update, progress=progress)
+    return result, bag, pids, policies
 
 
 @pytest.fixture(scope='module')
@@ -101,8 +105,15 @@ def test_ament_index_resolves_every_executable():
         executable_path('hexa_no_such_package', 'x')
 
 
+def test_lockstep_node_processes_run_sched_batch(process_run):
+    *_, pids, policies = process_run
+    assert set(policies) == set(pids) and len(pids) == 11                  # 10 nodes + the recorder
+    assert set(policies.values()) == {os.SCHED_BATCH}
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER                      # the launcher keeps its own
+
+
 def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
-    result, bag, pids = process_run
+    result, bag, pids, _ = process_run
     n = result.summary.n_ticks
     assert n == len(result.ticks.t_s) == 130
     counts = message_counts(bag)
@@ -255,7 +266,7 @@ def test_realtime_mode_counts_missed_cycles(tmp_path, short):
 
 
 def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(process_run, tmp_path):
-    result, bag, _ = process_run
+    result, bag, *_ = process_run
     out = subprocess.run([sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(bag), '--json'],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

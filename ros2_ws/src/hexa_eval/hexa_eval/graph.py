@@ -266,7 +266,7 @@ def run_graph(config: SimConfig, *, mode: str = 'lockstep', composed: bool = Fal
                                         bag is not None)
         else:
             summary_doc = _run_processes(specs, files, work, prep, progress, domain_id, stop_flag,
-                                         on_started, executor, bag is not None)
+                                         on_started, executor, mode, bag is not None)
         return _result(prep, bag, summary_doc, time.perf_counter() - wall0)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -314,13 +314,15 @@ def _init_context(domain_id: int):
 
 
 def _run_processes(specs, files, work: Path, prep, progress, domain_id, stop_flag, on_started,
-                   executor_name, recording: bool) -> dict:
+                   executor_name, mode, recording: bool) -> dict:
     import rclpy
     from hexa_ros.env import apply_loopback_defaults, run_environment
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import EXECUTOR_ENV, make_executor, spin_slice
+    from hexa_ros.runtime import EXECUTOR_ENV, SCHED_ENV, make_executor, spin_slice
     env = run_environment(domain_id=domain_id)
     env[EXECUTOR_ENV] = executor_name
+    # lock-step is a simulation: a woken node must not preempt the one publishing (runtime.apply_scheduling)
+    env[SCHED_ENV] = 'batch' if mode == 'lockstep' else 'normal'
     argvs = {s.name: [str(executable_path(s.package, s.executable)), *ros_args(s, files[s.name])] for s in specs}
     (work / 'logs').mkdir(exist_ok=True)
     procs = _Processes()

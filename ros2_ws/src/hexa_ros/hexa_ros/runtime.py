@@ -35,6 +35,8 @@ EXECUTOR_ENV = 'HEXA_EXECUTOR'
 EXECUTORS = ('events', 'single', 'multi')
 MULTI_THREADS = 2
 DEFAULT_EXECUTOR = 'events'
+SCHED_ENV = 'HEXA_SCHED'
+SCHED_POLICIES = ('normal', 'batch')
 
 
 def executor_kind(kind: str | None = None) -> str:
@@ -101,12 +103,40 @@ def stop_nodes(executor, nodes: Iterable) -> None:
         node.destroy_node()
 
 
+def apply_scheduling(env=None) -> str:
+    """Set this process' scheduling policy from HEXA_SCHED (before rclpy.init: the middleware's
+    threads inherit it); returns the policy applied.
+
+    'batch' (Linux SCHED_BATCH, what `hexa run` asks of a lock-step graph's processes): a
+    process that wakes does not preempt the running one. A lock-step tick is a chain: the plant
+    publishes /hexa/joint_states and /clock to seven processes, and with the default policy each
+    one it wakes takes a core from the plant in the middle of its publishing (measured here: 0.42
+    ms from the plant's step to its /hexa/joint_states out, 0.65 ms more to /clock; one process
+    per node 482 -> 553 ticks/s with every process batch). A simulation has no deadline to meet
+    on time; realtime mode keeps the default. '' or 'normal': the default policy. Switching to
+    SCHED_BATCH needs no privilege.
+    """
+    policy = (os.environ if env is None else env).get(SCHED_ENV, '') or 'normal'
+    if policy not in SCHED_POLICIES:
+        raise ValueError(f'{SCHED_ENV}: {policy!r} is not one of {", ".join(SCHED_POLICIES)}')
+    if policy == 'batch':
+        if not hasattr(os, 'SCHED_BATCH'):
+            return 'normal'                     # not Linux: the default policy
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    return policy
+
+
 def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> int:
-    """Entry point body of one node process: loopback env, init, spin until signalled.
+    """Entry point body of one node process: loopback env, scheduling, init, spin until signalled.
 
     factory(context=...) builds the node; ParameterError becomes one line on stderr.
     """
     apply_loopback_defaults()
+    try:
+        apply_scheduling()
+    except ValueError as exc:
+        print(f'{exc}', file=sys.stderr)
+        return EXIT_BAD_PARAMETER
     argv = sys.argv if argv is None else argv
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()

@@ -112,7 +112,7 @@ def apply_scheduling(env=None) -> str:
     publishes /hexa/joint_states and /clock to seven processes, and with the default policy each
     one it wakes takes a core from the plant in the middle of its publishing (measured here: 0.42
     ms from the plant's step to its /hexa/joint_states out, 0.65 ms more to /clock; one process
-    per node 482 -> 553 ticks/s with every process batch). A simulation has no deadline to meet
+    per node 482 -> 563 ticks/s, every node process batch). A simulation has no deadline to meet
     on time; realtime mode keeps the default. '' or 'normal': the default policy. Switching to
     SCHED_BATCH needs no privilege.
     """

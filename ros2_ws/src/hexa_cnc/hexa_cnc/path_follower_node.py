@@ -4,9 +4,9 @@ per axis every T_p, on /hexa/axis_<i>/setpoint stamped with the block's first ti
 Block j goes out one T_p ahead (at (j-1) T_p), so a servo holds it when its tick comes, as a
 CNC's interpolator runs ahead of its axes. Lock-step: the T_p timer runs on /clock; when it has
 fired for tick j*N and the table has arrived, blocks up to j+1 are out, and no tick waits for
-the follower (one process per node: the block boundary costs no hop through this node).
-Realtime: the timer runs on the wall clock and t0 comes from the plant's /hexa/status. After the last block an empty trajectory stamped at the next block
-start marks the end of the path. Blocks are raw CDR (hexa_ros.wire)."""
+the follower. Realtime: the timer runs on the wall clock and t0 comes from the plant's
+/hexa/status. After the last block an empty trajectory stamped at the next block start marks
+the end of the path. Blocks are raw CDR (hexa_ros.wire)."""
 from __future__ import annotations
 
 import json

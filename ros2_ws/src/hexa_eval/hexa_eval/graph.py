@@ -37,8 +37,9 @@ WATCH_SLICE_S = 0.05      # the launcher checks processes and status this often
 CALLBACK_HANG_S = 45.0
 # Node start order: observers first so they match every stream from its start; the plant last.
 START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
-# Readers the plant waits for before tick 0: six servos and the evaluator (and the recorder)
-# read /hexa/joint_states; the evaluator (and the recorder) read /hexa/tool_pose.
+# Readers the plant waits for before tick 0: six servos (composed: their one shared
+# subscription) and the evaluator (and the recorder) read /hexa/joint_states; the evaluator
+# (and the recorder) read /hexa/tool_pose.
 JOINT_STATE_OBSERVERS = 1                   # the evaluator (+ the recorder when recording)
 JOINT_STATE_READERS = 6 + JOINT_STATE_OBSERVERS
 TOOL_POSE_READERS = 1
@@ -422,8 +423,8 @@ def _run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_n
     import rclpy
     from hexa_ros.env import apply_loopback_defaults, fresh_domain_id
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import make_executor, spin_slice, stop_nodes
     from hexa_ros.fanout import shared_subscriptions
+    from hexa_ros.runtime import make_executor, spin_slice, stop_nodes
     from hexa_ros.sim_time import shared_sim_time
     apply_loopback_defaults()
     if domain_id is None:

@@ -4,9 +4,9 @@ Topics are discovered as they appear; each is read raw (the serialized bytes are
 as delivered) with reliable keep-all QoS and the durability its publishers offer, so
 transient_local streams arrive complete even when the recorder matched late. Samples are
 taken in batches every TAKE_PERIOD_S (hexa_ros.batch), written in the order they were
-received, stamped with their reception time. The bag is
-closed when the run's summary has been recorded and the subscriptions have been quiet
-for QUIET_SCANS scan periods, or on SIGINT/SIGTERM after draining; either way it opens.
+received, stamped with their reception time. The bag is closed when the run's summary has
+been recorded and the subscriptions have been quiet for QUIET_SCANS scan periods, or on
+SIGINT/SIGTERM after draining; either way it opens.
 """
 from __future__ import annotations
 
@@ -111,8 +111,9 @@ class Recorder(Node):
         doc = {'state': 'closed', 'path': str(self.writer.path), 'counts': dict(self.writer.counts)}
         self._status_pub.publish(String(data=json.dumps(doc)))
 
-    def on_stop(self, executor) -> None:
-        """Drain what the middleware still holds, then close the bag."""
+    def on_stop(self, _executor) -> None:
+        """Drain what the middleware still holds (no executor needed: the samples are taken), then
+        close the bag."""
         if self.closed:
             return
         t_end = time.monotonic() + DRAIN_LIMIT_S

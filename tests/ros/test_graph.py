@@ -265,6 +265,24 @@ def test_realtime_mode_counts_missed_cycles(tmp_path, short):
     assert again.to_dict()['missed_cycles'] == d['missed_cycles']
 
 
+def test_an_overloaded_realtime_graph_loses_no_sample(tmp_path):
+    """The paper line at T_s 1 ms, one process per node: far more than two cores keep up with
+    (most servo cycles are missed), yet every tick the plant stepped reaches the bag and the
+    evaluator. With Fast DDS' default shared-memory port (512 samples) the recorder and the
+    evaluator lost up to a third of them here (project profile: 4096)."""
+    from hexa_eval.runner import SimConfig
+    bag = tmp_path / 'bag'
+    result = run_graph(SimConfig(task='paper-line', T_p_s=0.010, T_s_s=0.001, order=3), mode='realtime',
+                       bag_dir=bag)
+    final = json.loads(list(read_messages(bag, {'/hexa/status'}))[-1][2].data)
+    n = final['n_ticks']                                  # the ticks the plant stepped
+    counts = message_counts(bag)
+    assert final['state'] == 'done' and n > 500
+    assert counts['/hexa/tool_pose'] == counts['/hexa/true_joint_states'] == n
+    assert counts['/hexa/joint_states'] == n + 1          # + the start lengths
+    assert len(result.ticks.t_s) == n and analyze_bag(bag).summary.to_dict() == result.summary.to_dict()
+
+
 def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(process_run, tmp_path):
     result, bag, *_ = process_run
     out = subprocess.run([sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(bag), '--json'],

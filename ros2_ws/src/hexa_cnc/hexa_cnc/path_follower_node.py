@@ -51,7 +51,7 @@ class Follower(Node):
         self.next_block = 0           # the next block to publish
         self.started = not self.realtime
         self._times = [u * self.ticks.T_s_ns for u in range(self.N)]
-        control = qos.control(self.p['mode'], self.p['T_p_s'])
+        control = qos.control(self.p['mode'], self.p['T_p_s'], writer=True)
         self._pubs = {i: self.create_publisher(JointTrajectory, topics.axis_setpoint(i), control)
                       for i in topics.AXES}
         self._sub = self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)

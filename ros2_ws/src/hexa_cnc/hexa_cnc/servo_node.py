@@ -65,7 +65,8 @@ class Servo(Node):
         self.last_tick = -1     # realtime: the last tick commanded
         self.aligned = False    # realtime: timer phase set (align_timer)
         control = qos.control(p['mode'], p['T_s_s'])
-        self._pub = self.create_publisher(JointState, topics.axis_command(self.axis), control)
+        self._pub = self.create_publisher(JointState, topics.axis_command(self.axis),
+                                          qos.control(p['mode'], p['T_s_s'], writer=True))
         self.create_subscription(JointTrajectory, topics.axis_setpoint(self.axis), self._on_block,
                                  qos.control(p['mode'], p['T_p_s']), raw=True)
         # composed: one /joint_states subscription for the six servos (hexa_ros.fanout)

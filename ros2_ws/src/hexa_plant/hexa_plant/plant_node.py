@@ -111,12 +111,13 @@ class PlantNode(Node):
         self.n_stepped = 0
         self.progress = Stopwatch()
         control = qos.control(p['mode'], p['T_s_s'])
-        self._pub_js = self.create_publisher(JointState, topics.JOINT_STATES, control)
-        self._pub_true = self.create_publisher(JointState, topics.TRUE_JOINT_STATES, control)
+        out = qos.control(p['mode'], p['T_s_s'], writer=True)
+        self._pub_js = self.create_publisher(JointState, topics.JOINT_STATES, out)
+        self._pub_true = self.create_publisher(JointState, topics.TRUE_JOINT_STATES, out)
         # measured lengths; true lengths at the sampling instant and after the drive (docs/topics.md)
         self._write_measured = wire.JointStateWriter(conversions.LEG_NAMES, 6)
         self._write_true = wire.JointStateWriter(conversions.LEG_NAMES, 6, 6)
-        self._pub_pose = self.create_publisher(PoseStamped, topics.TOOL_POSE, control)
+        self._pub_pose = self.create_publisher(PoseStamped, topics.TOOL_POSE, out)
         self._pub_status = self.create_publisher(String, topics.STATUS, qos.STATUS)
         self.inbox = Inbox(list(topics.AXES))
         self.latest = {i: None for i in topics.AXES}           # realtime: (tick, value) per axis

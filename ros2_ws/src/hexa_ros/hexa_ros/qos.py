@@ -13,8 +13,11 @@
   republishes the current tick while it waits, and every node derives the tick from the
   stamps of its inputs.
 - realtime mode: reliable, transient_local (a reader that matches late still gets the last
-  samples), keep-last REALTIME_DEPTH, with a deadline of one period plus margin (the
-  contract a reader may check; hexa itself counts missed cycles from the stamps).
+  samples), with a deadline of one period plus margin (the contract a reader may check; hexa
+  itself counts missed cycles from the stamps). A reader keeps the last REALTIME_DEPTH
+  samples (the latest matter); a writer keeps CONTROL_DEPTH, as in lock-step, because a
+  reliable writer can only resend what it still holds: an observer descheduled for a while on
+  an overloaded machine must get its samples again, not lose them (seen with 8).
 """
 from __future__ import annotations
 
@@ -53,19 +56,21 @@ DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DIAGNOSTICS_DEPT
                          durability=DurabilityPolicy.VOLATILE)
 
 
-def realtime_control(period_s: float) -> QoSProfile:
-    """Realtime stream: latest samples matter, a deadline of one period (+margin) counts misses."""
+def realtime_control(period_s: float, *, writer: bool = False) -> QoSProfile:
+    """Realtime stream: a deadline of one period (+margin) counts misses; a reader keeps the
+    latest samples, a writer enough to resend (module docstring)."""
     deadline_ns = int(round(period_s * (1.0 + DEADLINE_MARGIN) * 1e9))
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REALTIME_DEPTH,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=CONTROL_DEPTH if writer else REALTIME_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL,
                       deadline=Duration(nanoseconds=deadline_ns))
 
 
-def control(mode: str, period_s: float) -> QoSProfile:
-    """QoS of a control stream in the given timing mode ('lockstep' or 'realtime')."""
+def control(mode: str, period_s: float, *, writer: bool = False) -> QoSProfile:
+    """QoS of a control stream in the given timing mode ('lockstep' or 'realtime'), for its
+    publisher (writer=True) or a subscription."""
     if mode == 'lockstep':
         return CONTROL
     if mode == 'realtime':
-        return realtime_control(period_s)
+        return realtime_control(period_s, writer=writer)
     raise ValueError(f'mode: {mode!r} is not one of lockstep, realtime')

@@ -77,3 +77,12 @@ def test_hexa_sched_sets_the_process_policy(policy, expected):
 def test_an_unknown_hexa_sched_is_refused():
     with pytest.raises(ValueError, match=r"^HEXA_SCHED: 'fifo' is not one of normal, batch$"):
         runtime.apply_scheduling({runtime.SCHED_ENV: 'fifo'})
+
+
+def test_a_refused_sched_batch_falls_back_to_the_default(monkeypatch, capsys):
+    def refuse(*_):
+        raise PermissionError(1, 'Operation not permitted')
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    assert runtime.apply_scheduling({runtime.SCHED_ENV: 'batch'}) == 'normal'
+    assert capsys.readouterr().err == ('HEXA_SCHED=batch: not applied (Operation not permitted); '
+                                       'running with the default policy\n')

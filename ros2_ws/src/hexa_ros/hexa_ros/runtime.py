@@ -122,7 +122,12 @@ def apply_scheduling(env=None) -> str:
     if policy == 'batch':
         if not hasattr(os, 'SCHED_BATCH'):
             return 'normal'                     # not Linux: the default policy
-        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError as exc:                  # a sandbox that forbids it: the same run, slower
+            print(f'{SCHED_ENV}=batch: not applied ({exc.strerror}); running with the default policy',
+                  file=sys.stderr)
+            return 'normal'
     return policy
 
 

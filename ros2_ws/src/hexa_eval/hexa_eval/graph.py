@@ -25,6 +25,7 @@ from pathlib import Path
 import yaml
 
 from hexa_eval.runner import SimConfig, prepare
+from hexa_ros import topics
 
 MODES = ('lockstep', 'realtime')
 GRACE_S = 3.0
@@ -74,6 +75,16 @@ class NodeSpec:
                              '(only the hexa nodes can); run without --composed') from None
 
 
+def recorded_topics(mode: str) -> list[str]:
+    """Every stream of a run, which the recorder must have subscribed before it closes the bag:
+    in a short run the recorder can otherwise close before it has discovered a servo's command
+    publisher (seen: two of six command topics absent from a bag)."""
+    per_axis = [t for i in topics.AXES for t in (topics.axis_setpoint(i), topics.axis_command(i))]
+    return ([topics.TASK, topics.NOMINAL_PATH, topics.SETPOINTS, topics.CONFIG, topics.STATUS, topics.SUMMARY,
+             topics.JOINT_STATES, topics.TRUE_JOINT_STATES, topics.TOOL_POSE] + per_axis
+            + ([topics.CLOCK] if mode == 'lockstep' else []))
+
+
 def node_plan(config: SimConfig, *, mode: str, bag_dir: Path | None, replace: dict[str, str] | None = None,
               fkp_batch: str = 'block', shared_servo_input: bool = False) -> list[NodeSpec]:
     """The run's nodes with their parameters (what the generated YAML files hold); the
@@ -111,7 +122,8 @@ def node_plan(config: SimConfig, *, mode: str, bag_dir: Path | None, replace: di
     specs.append(NodeSpec('plant', 'hexa_plant', 'plant', plant))
     specs.append(NodeSpec('evaluator', 'hexa_eval', 'evaluator', {**no_clock, **flatten_config(c)}))
     if bag_dir is not None:
-        specs.append(NodeSpec('recorder', 'hexa_eval', 'recorder', {'bag_dir': str(bag_dir)}))
+        specs.append(NodeSpec('recorder', 'hexa_eval', 'recorder',
+                              {'bag_dir': str(bag_dir), 'required': recorded_topics(mode)}))
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')
         if not pkg or not exe:

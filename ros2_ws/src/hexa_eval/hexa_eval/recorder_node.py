@@ -5,8 +5,10 @@ as delivered) with reliable keep-all QoS and the durability its publishers offer
 transient_local streams arrive complete even when the recorder matched late. Samples are
 taken in batches every TAKE_PERIOD_S (hexa_ros.batch), written in the order they were
 received, stamped with their reception time. The bag is closed when the run's summary has
-been recorded and the subscriptions have been quiet for QUIET_SCANS scan periods, or on
-SIGINT/SIGTERM after draining; either way it opens.
+been recorded, every required topic has been subscribed (a publisher this process has not
+discovered yet is not missed: its transient_local history arrives when it is), and the
+subscriptions have been quiet for QUIET_SCANS scan periods; or on SIGINT/SIGTERM after
+draining; either way it opens.
 """
 from __future__ import annotations
 
@@ -34,6 +36,8 @@ IGNORED = ('/rosout', '/parameter_events')
 PARAMS = [
     ParamSpec('bag_dir', '', 'directory of the new bag (must not exist)'),
     ParamSpec('prefixes', ['/hexa/', '/clock'], 'record topics whose names start with one of these'),
+    ParamSpec('required', [topics.SUMMARY], 'topics the bag must hold before it closes (hexa run: every '
+              'stream of the run)'),
 ]
 
 
@@ -55,6 +59,7 @@ class Recorder(Node):
         if not p['bag_dir']:
             raise ValueError('recorder: bag_dir: must name the directory of the new bag')
         self.prefixes = tuple(p['prefixes'])
+        self.required = frozenset(t for t in p['required'] if t)
         self.writer = BagWriter(p['bag_dir'])
         self._in = BatchReader(self)
         self._received = 0
@@ -76,6 +81,7 @@ class Recorder(Node):
     def _scan(self) -> None:
         if self.closed:
             return
+        added = False
         for name, types in self.get_topic_names_and_types():
             if name in self._in.topics or not self._wanted(name):
                 continue
@@ -84,10 +90,12 @@ class Recorder(Node):
                 continue
             self.writer.add_topic(name, types[0])
             self._in.subscribe(_type_of(types[0]), name, observer_qos(infos))
-        quiet = self._received == self._seen_at_scan
+            added = True
+        # a new subscription is not quiet: its transient_local history is still on its way
+        quiet = self._received == self._seen_at_scan and not added
         self._seen_at_scan = self._received
         self._quiet_scans = self._quiet_scans + 1 if quiet else 0
-        if self._summary_seen and self._quiet_scans >= QUIET_SCANS:
+        if self._summary_seen and self._quiet_scans >= QUIET_SCANS and self.required <= set(self._in.topics):
             self.close()
 
     def _take(self) -> int:

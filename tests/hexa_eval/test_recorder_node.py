@@ -1,0 +1,43 @@
+"""hexa_eval.recorder_node: the bag closes only once every required topic is in it."""
+import json
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from hexa_eval.bag import message_counts, read_messages
+from hexa_eval.recorder_node import Recorder
+from hexa_ros import qos, runtime, topics
+
+
+def test_the_bag_waits_for_a_required_topic_published_late(ros_context, tmp_path):
+    bag = tmp_path / 'bag'
+    recorder = Recorder(context=ros_context, parameter_overrides=[
+        Parameter('bag_dir', value=str(bag)), Parameter('prefixes', value=['/hexa/', '/late']),
+        Parameter('required', value=[topics.SUMMARY, '/late/stream'])])
+    other = rclpy.create_node('late_publisher', context=ros_context)
+    executor = runtime.make_executor(ros_context, 'events')
+    executor.add_node(recorder)
+    executor.add_node(other)
+    try:
+        summary = other.create_publisher(String, topics.SUMMARY, qos.STATUS)
+        summary.publish(String(data=json.dumps({'summary': {}})))
+        t_end = time.monotonic() + 1.5              # summary in, quiet for five scans: still open
+        while time.monotonic() < t_end:
+            runtime.spin_slice(executor, 0.05)
+        assert not recorder.closed and recorder.required == {topics.SUMMARY, '/late/stream'}
+        late = other.create_publisher(String, '/late/stream', qos.CONTROL)
+        for k in range(5):                           # published before the recorder subscribes
+            late.publish(String(data=f'late {k}'))
+        t_end = time.monotonic() + 10
+        while time.monotonic() < t_end and not recorder.closed:
+            runtime.spin_slice(executor, 0.05)
+        assert recorder.closed
+        counts = message_counts(bag)
+        assert counts['/late/stream'] == 5 and counts[topics.SUMMARY] == 1
+        assert [m.data for _, _, m in read_messages(bag, {'/late/stream'})] == [f'late {k}' for k in range(5)]
+    finally:
+        executor.shutdown()
+        other.destroy_node()
+        recorder.destroy_node()

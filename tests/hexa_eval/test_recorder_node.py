@@ -1,6 +1,5 @@
 """hexa_eval.recorder_node: the bag closes only once every required topic is in it."""
 import json
-import time
 
 import rclpy
 from rclpy.parameter import Parameter
@@ -23,17 +22,13 @@ def test_the_bag_waits_for_a_required_topic_published_late(ros_context, tmp_path
     try:
         summary = other.create_publisher(String, topics.SUMMARY, qos.STATUS)
         summary.publish(String(data=json.dumps({'summary': {}})))
-        t_end = time.monotonic() + 1.5              # summary in, quiet for five scans: still open
-        while time.monotonic() < t_end:
-            runtime.spin_slice(executor, 0.05)
+        # summary in, quiet for five scans: still open
+        assert not runtime.spin_until(executor, lambda: recorder.closed, timeout_s=1.5)
         assert not recorder.closed and recorder.required == {topics.SUMMARY, '/late/stream'}
         late = other.create_publisher(String, '/late/stream', qos.CONTROL)
         for k in range(5):                           # published before the recorder subscribes
             late.publish(String(data=f'late {k}'))
-        t_end = time.monotonic() + 10
-        while time.monotonic() < t_end and not recorder.closed:
-            runtime.spin_slice(executor, 0.05)
-        assert recorder.closed
+        assert runtime.spin_until(executor, lambda: recorder.closed, timeout_s=10)
         counts = message_counts(bag)
         assert counts['/late/stream'] == 5 and counts[topics.SUMMARY] == 1
         assert [m.data for _, _, m in read_messages(bag, {'/late/stream'})] == [f'late {k}' for k in range(5)]

@@ -1,18 +1,10 @@
 """hexa_ros.fanout: composed nodes that read a topic alike share one subscription."""
-import time
-
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from hexa_ros import fanout, qos, runtime
-
-
-def _spin_until(executor, done, timeout_s=5.0):
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end and not done():
-        runtime.spin_slice(executor, 0.05)
 
 
 def test_one_subscription_hands_every_sample_to_every_node_in_order(ros_context):
@@ -34,7 +26,8 @@ def test_one_subscription_hands_every_sample_to_every_node_in_order(ros_context)
         assert [len(list(n.subscriptions)) for n in nodes] == [1, 0, 0]
         for k in range(20):
             pub.publish(String(data=f's{k}'))
-        _spin_until(executor, lambda: len(own) == 20 and all(len(v) == 20 for v in got.values()))
+        runtime.spin_until(executor, lambda: len(own) == 20 and all(len(v) == 20 for v in got.values()),
+                           timeout_s=5.0)
         assert own == [f's{k}' for k in range(20)]
         assert got[0] == got[1] == got[2] and len(got[0]) == 20
         assert all(isinstance(d, bytes) for d in got[0])

@@ -1,7 +1,5 @@
 """hexa_ros.sim_time: /clock read serialized, and the composed mode's one /clock subscription
 and one clock per node kind."""
-import time
-
 import rclpy
 import rclpy.node
 from rclpy.parameter import Parameter
@@ -10,12 +8,7 @@ from rosgraph_msgs.msg import Clock
 from hexa_ros import runtime, sim_time, wire
 
 SIM = [Parameter('use_sim_time', value=True)]
-
-
-def _spin_until(executor, done, timeout_s=5.0):
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end and not done():
-        runtime.spin_slice(executor, 0.05)
+WAIT_S = 5.0
 
 
 def test_a_node_reads_clock_serialized_and_follows_it(ros_context):
@@ -27,12 +20,14 @@ def test_a_node_reads_clock_serialized_and_follows_it(ros_context):
     try:
         assert node._time_source._clock_sub.raw
         for stamp_ns in (5_000_000_001, 1_700_000_000_123_456_789):
-            _spin_until(executor, lambda: (pub.publish(wire.clock(stamp_ns)) or
-                                           node.get_clock().now().nanoseconds == stamp_ns))
+            runtime.spin_until(executor, lambda: (pub.publish(wire.clock(stamp_ns)) or
+                                                  node.get_clock().now().nanoseconds == stamp_ns),
+                               timeout_s=WAIT_S)
             assert node.get_clock().now().nanoseconds == stamp_ns
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = 6, 7           # a standard (deserialized) publisher
-        _spin_until(executor, lambda: pub.publish(msg) or node.get_clock().now().nanoseconds == 6_000_000_007)
+        runtime.spin_until(executor, lambda: pub.publish(msg) or node.get_clock().now().nanoseconds == 6_000_000_007,
+                           timeout_s=WAIT_S)
         assert node.get_clock().now().nanoseconds == 6_000_000_007
     finally:
         executor.shutdown()
@@ -82,13 +77,13 @@ def test_shared_sim_time_one_subscription_and_one_clock_per_node_kind(ros_contex
         assert len({id(n.get_clock()) for n in (axes[0], cell, wall, alone)}) == 4
         runtime.spin_slice(executor, 0.3)
         assert len(wall.get_subscriptions_info_by_topic('/clock')) == 2     # the shared one + alone's
-        _spin_until(executor, lambda: pub.publish(wire.clock(7_000_000_000)) or all(
-            n.get_clock().now().nanoseconds == 7_000_000_000 for n in axes + [cell, alone]))
+        runtime.spin_until(executor, lambda: pub.publish(wire.clock(7_000_000_000)) or all(
+            n.get_clock().now().nanoseconds == 7_000_000_000 for n in axes + [cell, alone]), timeout_s=WAIT_S)
         assert [n.get_clock().now().nanoseconds for n in axes + [cell, alone]] == [7_000_000_000] * 5
         for a in axes:
             a.fired.clear()
         pub.publish(wire.clock(7_002_000_000))            # two periods on: every timer fires once
-        _spin_until(executor, lambda: all(a.fired for a in axes))
+        runtime.spin_until(executor, lambda: all(a.fired for a in axes), timeout_s=WAIT_S)
         assert [a.fired for a in axes] == [[7_002_000_000]] * 3
         assert all(n.get_parameter('use_sim_time').value for n in axes + [cell])
         assert wall.get_clock().now().nanoseconds > 10**18          # untouched: system time

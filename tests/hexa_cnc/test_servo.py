@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexa_cnc.exceptions import ServoError
-from hexa_cnc.servo import IdealServo, PidServo, ServoCommand, make_servo
+from hexa_cnc.servo import IdealServo, PidServo, ServoCommand
 
 T_S = 0.001
 TAU_V = 0.005  # velocity-loop time constant of the test axis
@@ -170,14 +170,6 @@ def test_reset_restores_initial_behaviour():
     assert_array_equal(servo.integral_mm_s, [0.0])
     second, _ = run(servo, const(1.0), const(0.0), 300)
     assert_array_equal(first, second)
-
-
-def test_make_servo():
-    assert isinstance(make_servo('ideal', 1), IdealServo)
-    s = make_servo('pid', 1, T_S, kp_1_s=KP, ki_1_s2=0.0, kd=0.0, kff=1.0)
-    assert isinstance(s, PidServo) and s.kff == 1.0
-    with pytest.raises(ServoError, match='hexa_cnc.servo: mode: '):
-        make_servo('velocity', 1)
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,9 @@ from hexa_common.exceptions import HexaError
 SRC = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'src'
 PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / p.name / '__init__.py').is_file())
 BUILTIN_ERRORS = {'Exception', 'ValueError', 'RuntimeError', 'TypeError', 'OSError', 'KeyError'}
+#: Exported classes that are results, not errors: a controller's abort ends a run with exit 1 and
+#: must never be caught as bad input (exit 2).
+RESULTS = {'hexa_cnc': {'ControllerAbort'}}
 
 
 def modules():
@@ -29,7 +32,9 @@ def test_every_exported_error_is_a_hexa_error(pkg):
     assert module.__all__, f'{pkg}.exceptions exports nothing'
     for name in module.__all__:
         obj = getattr(module, name)
-        if isinstance(obj, type):
+        if isinstance(obj, type) and name in RESULTS.get(pkg, ()):
+            assert issubclass(obj, Exception) and not issubclass(obj, HexaError), name
+        elif isinstance(obj, type):
             assert issubclass(obj, HexaError), f'{pkg}.exceptions.{name} does not derive from HexaError'
 
 

@@ -234,7 +234,7 @@ def option_items():
 @given(
     st.lists(option_items(), max_size=2),
     st.lists(setting_items(), max_size=2),
-    st.sampled_from(['sim', 'run', 'montecarlo', 'budget']),
+    st.sampled_from(['sim', 'run', 'montecarlo', 'budget', 'compare']),
 )
 def test_sim_like_commands_exit_2_in_one_line_or_reach_their_work(capsys, no_work, options, sets, command):
     argv = [command, 'paper-line']
@@ -243,6 +243,25 @@ def test_sim_like_commands_exit_2_in_one_line_or_reach_their_work(capsys, no_wor
     for key, v in sets:
         argv += ['--set', f'{key}={v}']
     if command in ('montecarlo', 'budget'):
+        argv += ['--workers', '1']
+    assert_clean(capsys, argv)
+
+
+PROFILE_NAMES = ['paper', 'nosuch', '', ',', 'paper,', '/etc/passwd', '/', 'x\x00y', 'a' * 300, '/proc/none/p.yaml']
+
+
+@FAST
+@given(
+    st.lists(st.one_of(st.sampled_from(PROFILE_NAMES), VALUES), min_size=1, max_size=3),
+    st.sampled_from(['sim', 'run', 'paper', 'montecarlo', 'compare']),
+)
+def test_controller_options_exit_2_in_one_line_or_reach_their_work(capsys, no_work, names, command):
+    argv = [command] + ([] if command == 'paper' else ['paper-line'])
+    if command == 'compare':
+        argv += [f'--controllers={",".join(names)}']
+    else:
+        argv += [f'--controller={names[0]}']
+    if command == 'montecarlo':
         argv += ['--workers', '1']
     assert_clean(capsys, argv)
 

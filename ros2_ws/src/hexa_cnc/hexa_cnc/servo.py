@@ -24,8 +24,6 @@ import numpy as np
 
 from hexa_cnc.exceptions import ServoError
 
-SERVO_MODES = ('ideal', 'pid')
-
 
 def _fail(field: str, what: str) -> ServoError:
     return ServoError(f'{__name__}: {field}: {what}')
@@ -95,6 +93,13 @@ class _FollowingErrorStats:
 
 
 class _ServoBase:
+    """What every servo law shares (hexa_cnc.controller.servo_law builds them): the statistics.
+
+    A law that uses the set-point's acceleration (feed-forward FF2) sets ``uses_acceleration``;
+    one that checks something once the path has ended (a goal tolerance) overrides ``finish``."""
+
+    uses_acceleration = False
+
     def __init__(self, n_axes):
         self.n_axes = _n_axes(n_axes)
         self._stats = _FollowingErrorStats(self.n_axes)
@@ -152,14 +157,19 @@ class _ServoBase:
         """Forget the statistics (and, for a PID, its integral and derivative state)."""
         self._stats.reset()
 
+    def finish(self, measured_mm) -> None:
+        """After the last tick, with the last measurement: may raise ControllerAbort."""
+
 
 class IdealServo(_ServoBase):
     """Command = set-point: the axis is assumed to reach each set-point exactly."""
 
-    def __init__(self, n_axes):
+    command_interface = 'position'  # the plant puts the axis at the command
+
+    def __init__(self, n_axes, T_s_s=None):
         super().__init__(n_axes)
 
-    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None) -> ServoCommand:
+    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None, setpoint_accel_mm_s2=None) -> ServoCommand:
         """Pass the set-point through; a measurement, if given, updates the statistics."""
         sp = self._vector('setpoint_mm', setpoint_mm)
         spv = self._vector('setpoint_velocity_mm_s', setpoint_velocity_mm_s)
@@ -167,7 +177,9 @@ class IdealServo(_ServoBase):
             self._stats.add(sp - self._vector('measured_mm', measured_mm))
         return ServoCommand(position_mm=sp.copy(), velocity_mm_s=spv.copy())
 
-    def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None) -> tuple[float, float]:
+    def step_one(
+        self, setpoint_mm, setpoint_velocity_mm_s, measured_mm=None, setpoint_accel_mm_s2=None
+    ) -> tuple[float, float]:
         """step() for a one-axis servo on floats: (position_mm, velocity_mm_s), the same bits,
         without the arrays (a servo node runs this once per tick)."""
         self._one_axis()
@@ -199,6 +211,8 @@ class PidServo(_ServoBase):
       saturated transient.  u_k is then recomputed with the frozen I_k and saturated.
     """
 
+    command_interface = 'velocity'  # the plant's drive follows the command (hexa_plant.actuator)
+
     def __init__(self, n_axes, T_s_s, kp_1_s, ki_1_s2, kd, kff, *, output_limit_mm_s=None, integral_limit=None):
         super().__init__(n_axes)
         self.T_s_s = _number('T_s_s', T_s_s, positive=True)
@@ -229,7 +243,7 @@ class PidServo(_ServoBase):
     def _law(self, e, rdot, integral, derivative):
         return self.kff * rdot + self.kp_1_s * e + self.ki_1_s2 * integral + self.kd * derivative
 
-    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm) -> ServoCommand:
+    def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None) -> ServoCommand:
         """One servo tick: velocity command from set-point, its velocity, measurement."""
         r = self._vector('setpoint_mm', setpoint_mm)
         rdot = self._vector('setpoint_velocity_mm_s', setpoint_velocity_mm_s)
@@ -255,7 +269,9 @@ class PidServo(_ServoBase):
         self._stats.add(e)
         return ServoCommand(position_mm=r.copy(), velocity_mm_s=u)
 
-    def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm) -> tuple[float, float]:
+    def step_one(
+        self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None
+    ) -> tuple[float, float]:
         """step() for a one-axis servo on floats: (position_mm, velocity_mm_s), the same
         operations in the same order on the same doubles, so the same bits."""
         self._one_axis()
@@ -287,15 +303,3 @@ class PidServo(_ServoBase):
 def _sign(x: float) -> int:
     """np.sign on a float (0 for 0)."""
     return (x > 0.0) - (x < 0.0)
-
-
-def make_servo(mode, n_axes, T_s_s=None, **gains):
-    """'ideal' -> IdealServo(n_axes); 'pid' -> PidServo(n_axes, T_s_s, **gains)."""
-    if mode == 'ideal':
-        return IdealServo(n_axes)
-    if mode == 'pid':
-        try:
-            return PidServo(n_axes, T_s_s, **gains)
-        except TypeError as exc:
-            raise _fail('gains', f'pid servo: {exc}') from None
-    raise _fail('mode', f'{mode!r} is not one of {SERVO_MODES}')

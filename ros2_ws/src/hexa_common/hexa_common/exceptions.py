@@ -11,7 +11,7 @@ segments) reads attributes instead of parsing the message.
 
 from __future__ import annotations
 
-__all__ = ['EXIT_USAGE', 'HexaError', 'InputError', 'SourceError']
+__all__ = ['EXIT_USAGE', 'HexaError', 'InputError', 'PluginError', 'SourceError']
 
 #: Exit code of a command refused for bad input (one line on stderr).
 EXIT_USAGE = 2
@@ -53,3 +53,7 @@ class InputError(HexaError, ValueError):
         self.name, self.value, self.why = name, value, why
         self.related = related  # other fields of a refused relation (T_s_s > T_p_s: T_p_s)
         super().__init__(f'{name}={value!r}: {why}')
+
+
+class PluginError(HexaError, ValueError):
+    """A plug-in name that names nothing loadable (hexa_common.plugins); one line ``kind: name: why``."""

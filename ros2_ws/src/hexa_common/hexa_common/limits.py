@@ -122,6 +122,7 @@ SIM_LIMITS: dict[str, Limit] = {
     'task': Limit(str, help='built-in task, task YAML or G-code file'),
     'machine': Limit(str, help='built-in machine or machine YAML'),
     'controller_machine': Limit(str, nullable=True, help='the machine the CNC computes with (default: machine)'),
+    'controller': Limit(str, help='controller profile: built-in (paper, linuxcnc, jtc) or a profile YAML'),
     'order': Limit(int, choices=ORDERS, help='set-point interpolation order'),
     'T_p_s': Limit(float, 1e-5, 1.0, 's', 'path-following cycle T_p'),
     'T_s_s': Limit(float, 1e-6, 1.0, 's', 'servo cycle T_s'),

@@ -77,7 +77,7 @@ def _checked(results: Sequence[Result]) -> list[Result]:
     return out
 
 
-def _render(title: str | None, rows: list[list[str]], caption: str | None = None) -> str:
+def _render(title: str | None, rows: list[list[str]], caption: str | None = None, headers=HEADERS) -> str:
     # Text objects everywhere: brackets in cells and captions are data, not rich markup.
     table = Table(
         title=None if title is None else Text(title),
@@ -87,7 +87,7 @@ def _render(title: str | None, rows: list[list[str]], caption: str | None = None
         title_style=None,
         caption_style=None,
     )
-    for i, h in enumerate(HEADERS):
+    for i, h in enumerate(headers):
         table.add_column(Text(h), justify='left' if i == 0 else 'right', no_wrap=True)
     for r in rows:
         table.add_row(*(Text(c) for c in r))
@@ -118,6 +118,11 @@ def to_markdown(results: Sequence[Result]) -> str:
     lines = ['| ' + ' | '.join(HEADERS) + ' |', '|' + '|'.join([':---'] + ['---:'] * (len(HEADERS) - 1)) + '|']
     lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
     return '\n'.join(lines) + '\n'
+
+
+def render_table(headers: Sequence[str], rows: Sequence[Sequence[str]], *, title: str | None = None) -> str:
+    """Any table in the style of the paper's: first column left, the others right-aligned."""
+    return _render(title, [list(r) for r in rows], headers=tuple(headers))
 
 
 def _json_default(x: Any) -> Any:

@@ -3,8 +3,10 @@
 It chains the same core objects the nodes wrap, in the order the graph runs them:
 
   CAM      task -> set-point table L_i(k T_p) (nominal machine) and theoretical path
-  follower block k: the N = floor(T_p/T_s) interpolated set-points of interval k
-  servo    per tick: command from set-point (ideal) or PID on the measured length
+  follower block k: the N = floor(T_p/T_s) interpolated set-points of interval k (the controller
+           profile's set-point source, hexa_cnc.controller)
+  servo    per tick: the profile's servo law (ideal, PID on the measured length, ...); an abort
+           by the controller (a following error) ends the run as a result
   plant    per tick: axes, sensors, timing errors; FKP with the true machine
   eval     per tick errors against the theoretical pose at the same time; summary
 
@@ -25,8 +27,9 @@ import numpy as np
 from hexa_cam.feed_plan import auto_feed
 from hexa_cam.setpoints import SetpointTable, TheoreticalPath, check_task, setpoint_table, theoretical_path
 from hexa_cam.task import Task, load_task
-from hexa_cnc.follower import PathFollower
-from hexa_cnc.servo import IdealServo, PidServo
+from hexa_cnc.controller import ControllerProfile, command_interface, load_profile, servo_law, setpoint_source
+from hexa_cnc.exceptions import ControllerAbort
+from hexa_cnc.servo import IdealServo
 from hexa_common.limits import check_fields
 from hexa_common.timegrid import seconds_to_ns
 from hexa_eval.exceptions import MetricsError
@@ -81,6 +84,7 @@ class SimConfig:
     accel_max_mm_s2: float | None = None  # order 21 with a set acceleration
     tolerance_um: float = 10.0
     controller_machine: str | None = None  # the CNC's model (CAM IKP); None: the nominal machine
+    controller: str = 'paper'  # the controller profile (hexa_cnc.controller): built-in name or YAML
 
     def __post_init__(self):
         # Every field within hexa_eval.inputs.SIM_LIMITS (coerced to its declared type), the groups
@@ -149,7 +153,8 @@ class Prepared:
     machine: Machine
     table: SetpointTable
     theoretical: TheoreticalPath
-    follower: PathFollower
+    follower: object  # the profile's set-point source (hexa_cnc.follower.PathFollower's interface)
+    profile: ControllerProfile | None = None
 
     @property
     def n_ticks(self) -> int:
@@ -160,6 +165,11 @@ def prepare(config: SimConfig) -> Prepared:
     if config.servo not in SERVO_MODES:
         raise ValueError(f'servo must be one of {SERVO_MODES}, got {config.servo!r}')
     cross_check(config)
+    profile = load_profile(config.controller)  # a bad profile is refused before any work
+    if profile.setpoints == 'external':
+        raise InputError(
+            'controller', config.controller, 'its set-points come from outside hexa: the node graph runs it (hexa run)'
+        )
     from hexa_cam.feed_plan import plan_feed
 
     auto, programmed = auto_feed(config.feed_m_min)
@@ -188,18 +198,19 @@ def prepare(config: SimConfig) -> Prepared:
     T_c = config.T_c_s or task.T_c_s or config.T_p_s
     chord = config.chord_mm if config.chord_mm is not None else task.chord_mm
     theoretical = theoretical_path(task, T_c, chord)
-    follower = PathFollower(
-        table.t_s,
-        table.length_mm,
-        table.velocity_mm_s,
-        table.accel_mm_s2,
-        config.order,
-        config.T_p_s,
-        config.T_s_s,
+    follower = setpoint_source(
+        profile,
+        table=table,
+        task=task,
+        machine=cam_machine,
+        order=config.order,
+        T_p_s=config.T_p_s,
+        T_s_s=config.T_s_s,
         accel_max_mm_s2=config.accel_max_mm_s2,
         resolution_mm=config.errors.setpoint_resolution_mm or None,
     )
-    return Prepared(config, task, machine, table, theoretical, follower)
+    servo_law(profile, **law_inputs(config, 6))  # a refused servo parameter stops the run here, not at tick 0
+    return Prepared(config, task, machine, table, theoretical, follower, profile)
 
 
 def _arcs(task: Task) -> list[tuple[float, float]]:
@@ -211,16 +222,22 @@ def _arcs(task: Task) -> list[tuple[float, float]]:
     ]
 
 
-def make_servo(config: SimConfig, n_axes: int):
-    if config.servo == 'ideal':
-        return IdealServo(n_axes)
-    g = config.gains
-    return PidServo(n_axes, config.T_s_s, g.kp_1_s, g.ki_1_s2, g.kd, g.kff)
+def law_inputs(config: SimConfig, n_axes: int) -> dict:
+    """What hexa_cnc.controller.servo_law takes of a run besides the profile."""
+    return dict(n_axes=n_axes, T_s_s=config.T_s_s, servo=config.servo, gains=dataclasses.asdict(config.gains))
+
+
+def make_servo(prep: Prepared, n_axes: int):
+    """The profile's servo law, or None where the set-points pass straight to the axes (the ideal
+    servo: the plant then moves whole stacks of ticks at once)."""
+    law = servo_law(prep.profile, **law_inputs(prep.config, n_axes))
+    return None if type(law) is IdealServo else law
 
 
 def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
     c = prep.config
     start_p, start_R = seeds.start()
+    law = servo_law(prep.profile, **law_inputs(c, 1))  # what its commands drive
     return Plant(
         prep.machine,
         c.errors,
@@ -229,7 +246,7 @@ def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
         start_position_mm=start_p,
         start_R=start_R,
         initial_lengths_mm=prep.table.length_mm[0],
-        servo_mode=c.servo,
+        servo_mode='ideal' if command_interface(law) == 'position' else 'pid',
         axis=c.axis,
     )
 
@@ -256,19 +273,27 @@ class SimResult:
     config: SimConfig
     ticks: Ticks | None
     errors: TickErrors | None
-    summary: Summary
+    summary: Summary | None  # None: the controller aborted before the first cutting tick
     fkp_fallbacks: int = 0
     wall_s: float = 0.0
     feed_m_min: float = 0.0
     streamed_following_max_mm: np.ndarray | None = None  # (6,) max |set-point - reading| per axis
     streamed_simulated_s: float | None = None
     feed_plan: dict | None = None  # feed auto: programmed vs achieved feed and cycle time
+    abort: dict | None = None  # the controller's abort (ControllerAbort.to_dict()), None: ran to the end
+    controller: dict | None = None  # the profile's summary (hexa_cnc.controller.ControllerProfile.summary)
+
+    @property
+    def aborted(self) -> bool:
+        return self.abort is not None
 
     @property
     def following_error_max_um(self) -> np.ndarray:
         """Per axis, the largest |set-point - encoder reading| the servos saw (µm)."""
         if self.ticks is None:
             return self.streamed_following_max_mm * 1000.0
+        if not len(self.ticks.t_s):
+            return np.zeros(6)
         return np.abs(self.ticks.setpoint_mm - self.ticks.measured_mm).max(axis=0) * 1000.0
 
     @property
@@ -278,7 +303,7 @@ class SimResult:
         return float(self.ticks.t_s[-1] + self.config.T_s_s) if len(self.ticks.t_s) else 0.0
 
     def to_dict(self) -> dict:
-        out = self.summary.to_dict()
+        out = self.summary.to_dict() if self.summary is not None else {}
         out.update(
             order=self.config.order,
             T_p_ms=self.config.T_p_s * 1e3,
@@ -296,6 +321,7 @@ class SimResult:
         )
         if self.feed_plan is not None:
             out['feed_plan'] = self.feed_plan
+        out.update(controller=self.controller, aborted=self.abort)
         return out
 
 
@@ -366,25 +392,64 @@ def simulate(config: SimConfig, progress=None, keep_ticks: bool = True) -> SimRe
         return _simulate(config, progress)
 
 
-def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=None):
+def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=None, setpoint_a=None, first_tick=0):
     """The servos and the plant over consecutive ticks: (command, command rate, measured, sampled,
-    the last measured lengths). No servo (ideal) passes the set-points through, the whole stack
-    at once; a servo steps tick by tick on the previous tick's measurement."""
+    the last measured lengths, the controller's abort or None). No servo (ideal) passes the
+    set-points through, the whole stack at once; a servo steps tick by tick on the previous tick's
+    measurement. A ControllerAbort at a tick ends the stack there: the arrays hold the ticks before
+    it (the abort's tick is not commanded, as a CNC that trips stops commanding)."""
     if servo is None:
         motion = plant.move(setpoint, setpoint_v)
-        return setpoint, setpoint_v, motion.measured_mm, motion.sampled_mm, last
+        return setpoint, setpoint_v, motion.measured_mm, motion.sampled_mm, last, None
     n = setpoint.shape[0]
     command_mm, command_mm_s = np.empty((n, 6)), np.empty((n, 6))
     measured, sampled = np.empty((n, 6)), np.empty((n, 6))
+    with_accel = setpoint_a is not None and servo.uses_acceleration
     for j in range(n):
-        cmd = servo.step(setpoint[j], setpoint_v[j], last)
+        try:
+            if with_accel:
+                cmd = servo.step(setpoint[j], setpoint_v[j], last, setpoint_accel_mm_s2=setpoint_a[j])
+            else:
+                cmd = servo.step(setpoint[j], setpoint_v[j], last)
+        except ControllerAbort as abort:
+            abort.tick = first_tick + j
+            rows = slice(0, j)
+            return command_mm[rows], command_mm_s[rows], measured[rows], sampled[rows], last, abort
         command_mm[j], command_mm_s[j] = cmd.position_mm, cmd.velocity_mm_s
         motion = plant.move(cmd.position_mm, cmd.velocity_mm_s)
         measured[j], sampled[j] = motion.measured_mm[0], motion.sampled_mm[0]
         last = measured[j]
         if tick_progress:
             tick_progress(j)
-    return command_mm, command_mm_s, measured, sampled, last
+    return command_mm, command_mm_s, measured, sampled, last, None
+
+
+def _finish(servo, last, n_ticks: int) -> ControllerAbort | None:
+    """The law's check once the path has ended (JTC's goal tolerance), as an abort or None."""
+    if servo is None:
+        return None
+    try:
+        servo.finish(last)
+    except ControllerAbort as abort:
+        abort.tick = n_ticks
+        return abort
+    return None
+
+
+def _setpoint_accel(source, k0: int, k1: int, servo):
+    """The set-point accelerations of blocks k0..k1-1 where the law uses them (FF2) and the source
+    has them; None otherwise."""
+    if servo is None or not servo.uses_acceleration or not hasattr(source, 'accelerations'):
+        return None
+    return source.accelerations(k0, k1)
+
+
+def _abort_time(abort: ControllerAbort | None, t_s, first_tick: int, T_s_s: float) -> None:
+    """Stamp the abort with its tick's time: t_s holds the ticks from first_tick on; one past
+    their end is the goal check after the last tick."""
+    if abort is not None:
+        j = abort.tick - first_tick
+        abort.t_s = float(t_s[j]) if j < len(t_s) else float(t_s[-1] + T_s_s)
 
 
 def _simulate(config: SimConfig, progress=None) -> SimResult:
@@ -394,8 +459,8 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
     # Every block of the follower, concatenated (bit-identical to block(k) for each k), end point excluded.
     t_s, setpoint, setpoint_v = (a[: f.n_blocks * f.n_per_block] for a in f.trajectory())
     seeds = path_seeds(prep)
+    servo = make_servo(prep, 6)
     plant = make_plant(prep, seeds)
-    servo = make_servo(config, 6) if config.servo != 'ideal' else None
     last = prep.table.length_mm[0].copy()  # the axes start at rest where the table starts
     tick_progress = None
     if progress and servo is not None:
@@ -404,17 +469,24 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
             if (j + 1) % f.n_per_block == 0:
                 progress((j + 1) // f.n_per_block, f.n_blocks)
 
-    command_mm, command_mm_s, measured, sampled, last = _servo_and_plant(
-        servo, plant, setpoint, setpoint_v, last, tick_progress
+    command_mm, command_mm_s, measured, sampled, last, abort = _servo_and_plant(
+        servo, plant, setpoint, setpoint_v, last, tick_progress, _setpoint_accel(f, 0, f.n_blocks, servo)
     )
-    seed_p, seed_R = tracking_seeds(seeds, t_s)
-    located = plant.locate(sampled, seed_p, seed_R)
-    quaternion = quaternions_from_matrices(located.R)
-    ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, sampled, located.position_mm, quaternion)
-    errors, summary = evaluate(prep, ticks)
+    abort = abort or _finish(servo, last, len(t_s))
+    _abort_time(abort, t_s, 0, config.T_s_s)
+    n = len(measured)  # the ticks commanded (all but those from an abort on)
+    t_s, setpoint = t_s[:n], setpoint[:n]
+    if n:
+        seed_p, seed_R = tracking_seeds(seeds, t_s)
+        located = plant.locate(sampled, seed_p, seed_R)
+        position_mm, quaternion = located.position_mm, quaternions_from_matrices(located.R)
+    else:  # aborted at the first tick: nothing moved
+        position_mm, quaternion = np.empty((0, 3)), np.empty((0, 4))
+    ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, sampled, position_mm, quaternion)
+    errors, summary = evaluate_partial(prep, ticks) if abort else evaluate(prep, ticks)
     if progress:
         progress(f.n_blocks, f.n_blocks)
-    plan = _plan_report(prep, *_cut_path(prep, t_s, located.position_mm))
+    plan = _plan_report(prep, *_cut_path(prep, t_s, position_mm))
     return SimResult(
         config,
         ticks,
@@ -424,7 +496,18 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
         time.perf_counter() - wall0,
         feed_m_min=prep.task.feed_mm_s * 60.0 / 1000.0,
         feed_plan=plan,
+        abort=None if abort is None else abort.to_dict(),
+        controller=prep.profile.summary(),
     )
+
+
+def evaluate_partial(prep: Prepared, ticks: Ticks) -> tuple[TickErrors | None, Summary | None]:
+    """evaluate() of the ticks before an abort: None where no tick (or no cutting tick) ran."""
+    if len(ticks.t_s) == 0:
+        return None, None
+    errors, cutting = tick_errors_of(prep, ticks)
+    rows = cutting_rows(errors, cutting)
+    return errors, (summarize(rows, prep.config.tolerance_um) if rows.n_ticks else None)
 
 
 def _take_rows(obj, rows):
@@ -469,10 +552,11 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
     prep = prepare(config)
     f = prep.follower
     seeds = path_seeds(prep)
+    servo = make_servo(prep, 6)
     plant = make_plant(prep, seeds)
-    servo = make_servo(config, 6) if config.servo != 'ideal' else None
     last = prep.table.length_mm[0].copy()  # the axes start at rest where the table starts
     acc = SummaryAccumulator()
+    abort = None
     following = np.zeros(6)
     previous = None  # the last tick of the previous chunk (relative error)
     t_last = None
@@ -480,7 +564,14 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
     for k0 in range(0, f.n_blocks, STREAM_BLOCKS):
         k1 = min(k0 + STREAM_BLOCKS, f.n_blocks)
         t_s, setpoint, setpoint_v = f.blocks(k0, k1)
-        command_mm, command_mm_s, measured, sampled, last = _servo_and_plant(servo, plant, setpoint, setpoint_v, last)
+        command_mm, command_mm_s, measured, sampled, last, abort = _servo_and_plant(
+            servo, plant, setpoint, setpoint_v, last, None, _setpoint_accel(f, k0, k1, servo), k0 * f.n_per_block
+        )
+        _abort_time(abort, t_s, k0 * f.n_per_block, config.T_s_s)
+        if abort is not None:
+            t_s, setpoint = t_s[: len(measured)], setpoint[: len(measured)]
+            if not len(t_s):
+                break
         seed_p, seed_R = tracking_seeds(seeds, t_s)
         located = plant.locate(sampled, seed_p, seed_R)
         ticks = Ticks(
@@ -510,7 +601,12 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
         t_last = t_s[-1]
         if progress:
             progress(k1, f.n_blocks)
-    summary = acc.summary(prep.config.tolerance_um)
+        if abort is not None:
+            break
+    if abort is None:
+        abort = _finish(servo, last, f.n_blocks * f.n_per_block)
+        _abort_time(abort, [t_last], abort.tick - 1 if abort else 0, config.T_s_s)
+    summary = acc.summary(prep.config.tolerance_um) if acc.n_ticks else None
     return SimResult(
         config,
         None,
@@ -520,6 +616,8 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
         time.perf_counter() - wall0,
         feed_m_min=prep.task.feed_mm_s * 60.0 / 1000.0,
         streamed_following_max_mm=following,
-        streamed_simulated_s=float(t_last + config.T_s_s),
+        streamed_simulated_s=0.0 if t_last is None else float(t_last + config.T_s_s),
         feed_plan=_plan_report(prep, cut_mm, cut_steps),
+        abort=None if abort is None else abort.to_dict(),
+        controller=prep.profile.summary(),
     )

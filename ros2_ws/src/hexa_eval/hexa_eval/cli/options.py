@@ -75,6 +75,7 @@ def sim_config(args):
             errors=errors,
             servo=args.servo,
             controller_machine=getattr(args, 'controller_machine', None),
+            controller=getattr(args, 'controller', None) or 'paper',
             **values,
         ).replace(**settings)
         cross_check(config)
@@ -113,7 +114,7 @@ def option_labels(exc, sources: dict) -> str:
     return ', '.join(sources[n] for n in names if n in sources) or exc.name
 
 
-def add_sim_options(p: argparse.ArgumentParser):
+def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True):
     p.add_argument('task', help='built-in task (paper-line, paper-arc, ...), a task YAML or a G-code file')
     p.add_argument('--machine', default='paper', help='built-in machine (paper, compact) or a machine YAML')
     p.add_argument(
@@ -149,6 +150,8 @@ def add_sim_options(p: argparse.ArgumentParser):
     )
     p.add_argument('--seed', type=int, default=0, help='seed of every random error draw (0)')
     p.add_argument('--servo', choices=('ideal', 'pid'), default='ideal', help='servo model (ideal)')
+    if controller:
+        add_controller_option(p)
     p.add_argument(
         '--set',
         action='append',
@@ -156,6 +159,16 @@ def add_sim_options(p: argparse.ArgumentParser):
         help='any SimConfig or error field, e.g. --set sensor_max_mm=0.002 --set chord_mm=0.001',
     )
     p.add_argument('--json', action='store_true', help='print one JSON object instead of the table')
+
+
+def add_controller_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        '--controller',
+        default='paper',
+        metavar='PROFILE',
+        help='controller profile: built-in (paper, linuxcnc, jtc; docs/controllers.md) or a profile YAML '
+        "(paper: the run's --order and --servo)",
+    )
 
 
 def check_dir(option: str, path) -> None:

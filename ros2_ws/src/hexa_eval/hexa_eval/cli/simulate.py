@@ -10,6 +10,18 @@ import numpy as np
 from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 
+#: Exit code of a run the controller aborted (a following error, a tolerance): a result, reported.
+EXIT_ABORTED = 1
+
+
+def abort_line(abort: dict) -> str:
+    """One line for a controller's abort: what the CNC said, and when."""
+    where = f' at t = {abort["t_s"]:.4f} s (tick {abort["tick"]})' if abort.get('t_s') is not None else ''
+    value = ''
+    if abort.get('value_mm') is not None and abort.get('limit_mm') is not None:
+        value = f': {abort["value_mm"] * 1e3:.1f} µm against the {abort["limit_mm"] * 1e3:.1f} µm limit'
+    return f'ABORTED by the controller ({abort["code"]}): {abort["message"]}{where}{value}'
+
 
 def print_result(result, args, title=None):
     params = {'order': result.config.order, 'T_p_s': result.config.T_p_s, 'feed_m_min': result.feed_m_min}
@@ -18,6 +30,13 @@ def print_result(result, args, title=None):
         return
     from hexa_eval.report import table_rows
 
+    if result.abort is not None:
+        print(abort_line(result.abort))
+    if result.summary is None:
+        print('no cutting tick ran before the abort: no surface to evaluate')
+        return
+    if result.controller and result.controller['name'] != 'paper':
+        title = title or f'{result.config.task} on {result.config.machine}, controller {result.controller["name"]}'
     print(table_rows([(params, result.summary)], title=title or f'{result.config.task} on {result.config.machine}'))
     s = result.summary
     verdict = 'within' if s.within_tolerance else 'OUTSIDE'
@@ -33,7 +52,7 @@ def print_result(result, args, title=None):
             f'{f["achieved_mean_feed_m_min"]:.2f}, simulated {f["simulated_mean_cutting_feed_m_min"]:.2f} m/min; '
             f'cycle {f["programmed_cycle_s"]:.3f} s at F -> {f["cycle_s"]:.3f} s'
         )
-    if result.config.servo == 'pid':
+    if result.config.servo == 'pid' or (result.controller and result.controller['servo'] != 'paper'):
         print('servo following error max per axis (µm): ' + ' '.join(f'{v:.3f}' for v in result.following_error_max_um))
 
 
@@ -46,11 +65,11 @@ def cmd_sim(args) -> int:
     with progress_bar('simulating') as progress:
         result = simulate(config, progress=progress, keep_ticks=bool(args.plot))  # the plots need the ticks
     print_result(result, args)
-    if args.plot:
+    if args.plot and result.errors is not None:
         written = write_plots(result, Path(args.plot))
         if not args.json:
             print('plots: ' + ', '.join(str(p) for p in written))
-    return 0
+    return EXIT_ABORTED if result.aborted else 0
 
 
 def write_plots(result, folder: Path) -> list:

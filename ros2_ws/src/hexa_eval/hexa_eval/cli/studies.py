@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
+from hexa_eval.cli.options import add_controller_option, add_sim_options, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.exceptions import UsageError
 
@@ -153,6 +153,7 @@ def _paper_base(args):
         errors=args.errors,
         seed=0,
         servo=args.servo,
+        controller=args.controller,
         set=args.set,
     )
     base = sim_config(ns)
@@ -310,6 +311,7 @@ def cmd_feasibility(args) -> int:
         errors=args.errors,
         seed=0,
         servo=args.servo,
+        controller=args.controller,
         set=args.set,
     )
     base = sim_config(ns).replace(tolerance_um=args.tolerance)
@@ -391,6 +393,7 @@ def _add_common_sim(p, *, errors_help=None):
         help=errors_help or 'every error source of paper §4.9 at its default magnitude, or none (on)',
     )
     p.add_argument('--servo', choices=('ideal', 'pid'), default='ideal', help='servo model (ideal)')
+    add_controller_option(p)
     p.add_argument(
         '--set',
         action='append',

@@ -106,6 +106,14 @@ def node_plan(
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
+    from hexa_cnc.controller import load_profile
+
+    profile = load_profile(c.controller)
+    if not (profile.uses_run_servo and profile.uses_run_order):
+        raise GraphError(
+            f'--controller {c.controller}: the node graph runs the paper profile only for now; '
+            'hexa sim and hexa compare run every profile'
+        )
     # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
     # the evaluator (stamps diagnostics with the ticks it evaluated) never read it, and each
     # /clock reader is one more process woken every tick, so they do not subscribe.

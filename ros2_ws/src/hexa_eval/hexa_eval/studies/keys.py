@@ -1,6 +1,6 @@
 """Run keys: a stable hash of every field of a run's SimConfig.
 
-A task or machine file is replaced by the SHA-256 of its bytes (so moving a file keeps the key,
+A task, machine or controller-profile file is replaced by the SHA-256 of its bytes (so moving a file keeps the key,
 editing it does not). Runs with equal keys are the same run and are run once. Runs that share
 the plant's first-tick exact FKP (same task, machine, feedrate, seed and error model) share a
 cache group, so a worker pays the ~1 s msolve solve once per group.
@@ -21,8 +21,8 @@ from hexa_eval.runner import SimConfig
 # -- keys -----------------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=256)
 def _digest(kind: str, name: str, mtime_ns: int) -> str:
-    """sha256 of a task or machine: of its file's bytes, or of the built-in's resource."""
-    package, folder = ('hexa_cam', 'tasks') if kind == 'task' else ('hexa_plant', 'machines')
+    """sha256 of a task, machine or profile: of its file's bytes, or of the built-in's resource."""
+    package, folder = _BUILTIN_FOLDERS[kind]
     if mtime_ns < 0:  # built-in
         data = (resources.files(package) / folder / f'{name}.yaml').read_bytes()
     else:
@@ -30,11 +30,23 @@ def _digest(kind: str, name: str, mtime_ns: int) -> str:
     return 'sha256:' + hashlib.sha256(data).hexdigest()
 
 
-def _identity(kind: str, name: str) -> str:
+_BUILTIN_FOLDERS = {
+    'task': ('hexa_cam', 'tasks'),
+    'machine': ('hexa_plant', 'machines'),
+    'controller': ('hexa_cnc', 'profiles'),
+}
+
+
+def _builtins(kind: str) -> list[str]:
     from hexa_cam.task import builtin_tasks
+    from hexa_cnc.controller import builtin_profiles
     from hexa_plant.config import builtin_machines
 
-    builtins = builtin_tasks() if kind == 'task' else builtin_machines()
+    return {'task': builtin_tasks, 'machine': builtin_machines, 'controller': builtin_profiles}[kind]()
+
+
+def _identity(kind: str, name: str) -> str:
+    builtins = _builtins(kind)
     if name in builtins:
         return f'{name}@' + _digest(kind, name, -1)
     try:
@@ -48,6 +60,9 @@ def run_key(c: SimConfig) -> str:
     doc = c.to_dict()
     doc['task'] = _identity('task', c.task)
     doc['machine'] = _identity('machine', c.machine)
+    doc['controller'] = _identity('controller', c.controller)
+    if c.controller_machine is not None:
+        doc['controller_machine'] = _identity('machine', c.controller_machine)
     text = json.dumps(doc, sort_keys=True, separators=(',', ':'), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -72,7 +72,8 @@ def _params() -> dict[str, Param]:
         _param('T_s_ms', 'T_s_s', 1e3, 'ms'),
         _param('T_c_ms', 'T_c_s', 1e3, 'ms'),
     ]
-    p += [_param(n) for n in ('feed_m_min', 'chord_mm', 'accel_max_mm_s2', 'tolerance_um', 'servo', 'derivatives')]
+    names = ('feed_m_min', 'chord_mm', 'accel_max_mm_s2', 'tolerance_um', 'servo', 'controller', 'derivatives')
+    p += [_param(n) for n in names]
     for cls in (ErrorModel, PidGains, AxisLimits):
         p += [_param(f.name) for f in dataclasses.fields(cls)]
     return {q.name: q for q in p}
@@ -113,6 +114,7 @@ def config_params(c: SimConfig) -> dict[str, Any]:
         'feed_m_min': c.feed_m_min,
         'seed': c.seed,
         'servo': c.servo,
+        'controller': c.controller,
         'derivatives': c.derivatives,
         'T_c_ms': _ms(c.T_c_s),
         'chord_mm': c.chord_mm,

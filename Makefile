@@ -7,11 +7,15 @@ PY := $(VENV)/bin/python
 WS := ros2_ws
 PKGS := hexa_common hexa_ros hexa_plant hexa_cam hexa_cnc hexa_eval
 PKG_FILES := $(foreach p,$(PKGS),$(WS)/src/$(p)/setup.py $(WS)/src/$(p)/setup.cfg $(WS)/src/$(p)/package.xml)
+# Example packages a user copies (examples/my_servo: a servo on the hexa node SDK): colcon
+# builds them with the workspace (--base-paths), as a ROS user builds packages kept outside src.
+EXAMPLES := my_servo
+EXAMPLE_FILES := $(foreach p,$(EXAMPLES),examples/$(p)/setup.py examples/$(p)/setup.cfg examples/$(p)/package.xml)
 KERNELS := $(foreach f,hexa_plant/hexa_plant/kernels.py hexa_plant/hexa_plant/check_kernels.py hexa_plant/hexa_plant/kernel_warm_up.py hexa_eval/hexa_eval/polyline_kernel.py hexa_eval/hexa_eval/kernel_warm_up.py,$(WS)/src/$(f))
 # Never leave loopback (see README, "Networking").
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup build demo lint test bench clean
+.PHONY: all setup build demo docs lint test bench clean
 
 all: build
 
@@ -36,8 +40,8 @@ $(VENV)/.kernels: $(VENV)/.stamp $(KERNELS)
 setup: $(VENV)/.stamp $(VENV)/.kernels
 
 # colcon layout (lib/<pkg>/<exe>, ament index) exactly as a ROS 2 user builds it.
-$(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES)
-	cd $(WS) && ../$(VENV)/bin/colcon --log-base log build --symlink-install > /dev/null
+$(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES) $(EXAMPLE_FILES)
+	cd $(WS) && ../$(VENV)/bin/colcon --log-base log build --symlink-install --base-paths src ../examples > /dev/null
 	touch $@
 
 build: $(WS)/install/.stamp $(VENV)/.kernels
@@ -46,8 +50,13 @@ build: $(WS)/install/.stamp $(VENV)/.kernels
 demo: build
 	source $(WS)/install/setup.bash && $(VENV)/bin/hexa demo
 
+# docs/topics.md's generated tables (QoS, streams, node parameters) from the code;
+# tests/hexa_eval/test_contract.py fails when they disagree.
+docs: setup
+	$(PY) -m hexa_eval.graph.contract docs/topics.md
+
 # ruff's rules and format are pyproject.toml's; CI runs this before the tests.
-LINT_PATHS := ros2_ws/src tests bench
+LINT_PATHS := ros2_ws/src tests bench examples
 lint: setup
 	$(VENV)/bin/ruff check $(LINT_PATHS)
 	$(VENV)/bin/ruff format --check $(LINT_PATHS)

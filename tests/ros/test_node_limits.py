@@ -47,7 +47,11 @@ EXPECTED = {
     'recorder': [],
 }
 #: The nodes' own numeric parameters, which are no configuration field (and so have no row).
-NODE_OWN = {'plant': {'expected_readers', 'expected_observers', 'watchdog_s'}, 'servo': {'axis'}}
+NODE_OWN = {
+    'plant': {'expected_readers', 'expected_observers', 'watchdog_s'},
+    'servo': {'axis', 'contract_version'},
+    'path_follower': {'contract_version'},
+}
 
 
 def _expected_rows(node):

@@ -4,6 +4,15 @@ from __future__ import annotations
 
 N_AXES = 6
 
+# The version of the contract docs/topics.md writes down (hexa_ros.sdk implements it): the
+# launcher passes it to the servos and the follower (parameter contract_version), and a node
+# built for another version refuses to start.
+CONTRACT_VERSION = 1
+
+# The entry-point group in which a package names its node classes (`NAME = module:Class`, NAME
+# the executable's), so that `hexa run --composed --replace` can build them in one process.
+NODE_ENTRY_POINTS = 'hexa_nodes'
+
 TASK = '/hexa/task'  # std_msgs/String, JSON task document (cam)
 NOMINAL_PATH = '/hexa/nominal_path'  # nav_msgs/Path, theoretical path at T_c (cam)
 SETPOINTS = '/hexa/setpoints'  # trajectory_msgs/JointTrajectory, table at k T_p (cam)

@@ -101,8 +101,6 @@ def run_graph(
 
     if mode not in MODES:
         raise GraphError(f'--mode {mode}: expected one of {", ".join(MODES)}')
-    if composed and replace:
-        raise GraphError('--replace needs separate processes; drop --composed')
     try:
         executor = executor_kind(executor)
     except ValueError as exc:

@@ -17,7 +17,11 @@ from hexa_eval.exceptions import GraphError
 from hexa_eval.runner import SimConfig
 from hexa_ros import topics
 
+CONTRACT_VERSION = topics.CONTRACT_VERSION
+
 MODES = ('lockstep', 'realtime')
+
+NODE_ENTRY_POINTS = topics.NODE_ENTRY_POINTS
 
 
 # Node start order: observers first so they match every stream from its start; the plant last.
@@ -44,7 +48,8 @@ class NodeSpec:
     params: dict = field(default_factory=dict)
 
     def factory(self):
-        """The node class for composed mode."""
+        """The node class for composed mode: a hexa node's, or a replacement's from its package's
+        entry points (load_node_class)."""
         from hexa_cam.cam_node import Cam
         from hexa_cnc.path_follower_node import Follower
         from hexa_cnc.servo_node import Servo
@@ -60,13 +65,89 @@ class NodeSpec:
             ('hexa_eval', 'evaluator'): Evaluator,
             ('hexa_eval', 'recorder'): Recorder,
         }
-        try:
-            return table[(self.package, self.executable)]
-        except KeyError:
-            raise GraphError(
-                f'{self.name}: {self.package}/{self.executable} cannot run composed '
-                '(only the hexa nodes can); run without --composed'
-            ) from None
+        found = table.get((self.package, self.executable))
+        return found if found is not None else load_node_class(self.package, self.executable)
+
+
+def _package_paths(prefix: Path) -> list[str]:
+    """Where a colcon-installed ament_python package's modules are, as sourcing its setup.bash
+    puts them on PYTHONPATH: its prefix's site-packages, and for a --symlink-install (a develop
+    install) the build directory its .egg-link (or a .pth file) names."""
+    sites = sorted(prefix.glob('lib/python3*/site-packages')) + sorted(prefix.glob('local/lib/python3*/dist-packages'))
+    paths = []
+    for site in sites:
+        paths.append(str(site))
+        for link in sorted(site.glob('*.egg-link')) + sorted(site.glob('*.pth')):
+            for line in link.read_text(errors='replace').splitlines()[: 1 if link.suffix == '.egg-link' else None]:
+                line = line.strip()
+                if line and not line.startswith(('#', 'import ')) and (site / line).is_dir():
+                    paths.append(str((site / line).resolve()))
+    return paths
+
+
+def _module_node_class(module, what: str):
+    """The one rclpy Node subclass a module defines (not imports)."""
+    import inspect
+
+    from rclpy.node import Node
+
+    found = [
+        c
+        for c in vars(module).values()
+        if inspect.isclass(c) and issubclass(c, Node) and c.__module__ == module.__name__
+    ]
+    if len(found) != 1:
+        raise GraphError(
+            f'{what}: its module {module.__name__} defines {len(found)} node classes, not one; name the class '
+            f"in the package's {NODE_ENTRY_POINTS!r} entry points"
+        )
+    return found[0]
+
+
+def load_node_class(package: str, executable: str):
+    """A replacement node's class for composed mode, from its package's entry points: the entry
+    point named like the executable in group hexa_nodes (the class), else in console_scripts
+    (whose module must define exactly one Node subclass). The package is looked up in the ament
+    index (as for one process per node) and its modules put on sys.path if they are not."""
+    import importlib
+    import importlib.metadata
+    import sys
+
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    what = f'{package}/{executable}'
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise GraphError(
+            f'{package}: not in the ament index (AMENT_PREFIX_PATH); build it with colcon and source its '
+            'install/setup.bash'
+        ) from None
+    paths = [p for p in _package_paths(prefix) if p not in sys.path]
+    sys.path.extend(paths)
+    importlib.invalidate_caches()
+    by_group = {NODE_ENTRY_POINTS: None, 'console_scripts': None}
+    for dist in importlib.metadata.distributions():
+        if (dist.metadata['Name'] or '').replace('-', '_') != package:
+            continue
+        for ep in dist.entry_points:
+            if ep.group in by_group and ep.name == executable and by_group[ep.group] is None:
+                by_group[ep.group] = ep
+    try:
+        if by_group[NODE_ENTRY_POINTS] is not None:
+            return by_group[NODE_ENTRY_POINTS].load()
+        if by_group['console_scripts'] is not None:
+            ep = by_group['console_scripts']
+            return _module_node_class(importlib.import_module(ep.module), what)
+    except GraphError:
+        raise
+    except Exception as exc:  # the user's module failed to import
+        first = str(exc).splitlines()[0] if str(exc) else ''
+        raise GraphError(f'{what}: cannot load its node class: {type(exc).__name__}: {first}') from None
+    raise GraphError(
+        f'{what}: no entry point {executable!r} in groups {NODE_ENTRY_POINTS} or console_scripts of package '
+        f'{package} (prefix {prefix}); cannot run it composed'
+    )
 
 
 def recorded_topics(mode: str) -> list[str]:
@@ -141,6 +222,7 @@ def node_plan(
                 'accel_max_mm_s2': float(c.accel_max_mm_s2 or 0.0),
                 'setpoint_resolution_mm': float(e.setpoint_resolution_mm),
                 'mode': mode,
+                'contract_version': CONTRACT_VERSION,
             },
         ),
     ]
@@ -162,6 +244,7 @@ def node_plan(
                     'kd': float(g.kd),
                     'kff': float(g.kff),
                     'mode': mode,
+                    'contract_version': CONTRACT_VERSION,
                 },
             )
         )

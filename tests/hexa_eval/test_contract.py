@@ -1,0 +1,69 @@
+"""docs/topics.md's generated tables are the code's (hexa_eval.graph.contract): the file is what
+`make docs` makes of it, a change in the code shows up as a difference, the launcher passes no
+parameter a node does not declare, and the recorder's streams are the contract's."""
+
+from pathlib import Path
+
+import pytest
+
+from hexa_eval.graph import contract
+
+ROOT = Path(__file__).resolve().parents[2]
+TOPICS_MD = ROOT / 'docs' / 'topics.md'
+SHORT_LINE = str(ROOT / 'tests' / 'ros' / 'short_line.yaml')
+
+
+def test_docs_topics_md_is_what_the_code_generates():
+    text = TOPICS_MD.read_text()
+    assert contract.update(text) == text, 'docs/topics.md and the code disagree: run `make docs`'
+
+
+def test_a_parameter_or_stream_changed_in_the_code_is_a_difference(monkeypatch):
+    from hexa_cnc import servo_node
+    from hexa_ros import contract as streams
+    from hexa_ros.params import ParamSpec
+
+    text = TOPICS_MD.read_text()
+    monkeypatch.setattr(servo_node, 'PARAMS', servo_node.PARAMS + [ParamSpec('new_gain', 2.5, 'a new gain')])
+    changed = contract.update(text)
+    assert changed != text and '| new_gain | float | 2.5 |  | a new gain |' in changed
+    monkeypatch.undo()
+    monkeypatch.setattr(streams, 'STREAMS', streams.STREAMS[:-1])
+    assert '/hexa/recorder_status' not in contract.update(text).split('<!-- generated: streams')[1].split('## ')[0]
+
+
+def test_a_file_without_the_markers_is_refused_in_one_line():
+    with pytest.raises(ValueError, match=r"^no generated part 'qos': expected the lines <!-- generated: qos"):
+        contract.update('# topics\n')
+    assert contract.main([str(ROOT / 'no-such.md')]) == 2
+
+
+def test_every_parameter_the_launcher_passes_is_declared_by_its_node(tmp_path):
+    from hexa_eval.graph.plan import node_plan
+    from hexa_eval.runner import SimConfig
+
+    declared = {exe.split('/')[1]: {s.name for s in specs} for _, exe, specs in contract.node_params()}
+    for mode in ('lockstep', 'realtime'):
+        plan = node_plan(SimConfig(task=SHORT_LINE, servo='pid'), mode=mode, bag_dir=tmp_path / 'bag')
+        assert len(plan) == 11
+        for spec in plan:
+            passed = set(spec.params) - {'use_sim_time'}  # rclpy's own
+            assert passed <= declared[spec.executable], (spec.name, passed - declared[spec.executable])
+            assert spec.executable != 'servo' or spec.params['contract_version'] == contract_version()
+
+
+def contract_version():
+    from hexa_ros.sdk import CONTRACT_VERSION
+
+    return CONTRACT_VERSION
+
+
+def test_the_recorder_records_every_stream_of_the_contract_but_its_own_and_the_diagnostics():
+    from hexa_eval.graph.plan import recorded_topics
+    from hexa_ros import topics
+    from hexa_ros.contract import STREAMS, axis_topic
+
+    every = {axis_topic(s, i) for s in STREAMS for i in topics.AXES}
+    assert len(every) == len(STREAMS) - 2 + 2 * 6
+    assert set(recorded_topics('lockstep')) == every - {topics.DIAGNOSTICS, topics.RECORDER_STATUS}
+    assert set(recorded_topics('realtime')) == every - {topics.DIAGNOSTICS, topics.RECORDER_STATUS, topics.CLOCK}

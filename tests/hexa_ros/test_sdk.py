@@ -1,0 +1,229 @@
+"""hexa_ros.sdk's base classes without a graph: the barrier of an axis node (a command only for
+a tick whose block and previous measurement are in, in order, once), the end of path, the
+parameters (the launcher's, a node's own, the contract version), the bits of hexa's servo and
+follower on the bases, and the streams every SDK node opens against hexa_ros.contract."""
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+from hexa_ros import conversions, wire
+from hexa_ros.contract import axis_topic, streams_of
+from hexa_ros.exceptions import ParameterError
+from hexa_ros.params import ParamSpec
+from hexa_ros.sdk import AxisNode, Setpoint
+
+
+class _Wire:
+    """Stands in for a publisher: keeps the serialized messages a node publishes."""
+
+    def __init__(self):
+        self.sent = []
+
+    def publish(self, data):
+        self.sent.append(data)
+
+
+class Recording(AxisNode):
+    """A servo whose law is visible: commands the set-point plus 0.5 times the error, as velocity
+    the measured value (so a test reads which inputs each tick used)."""
+
+    PARAMS = AxisNode.PARAMS + [ParamSpec('gain', 0.5, 'error gain [-]', low=0.0, high=10.0)]
+
+    def setup(self):
+        self.calls, self.finished = [], []
+
+    def command(self, k, setpoint, measured):
+        self.calls.append((k, setpoint, measured))
+        return setpoint.position_mm + self.params['gain'] * (setpoint.position_mm - measured), measured
+
+    def finish(self, k, measured):
+        self.finished.append((k, measured))
+
+
+def _node(cls, ctx, **params):
+    node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    node._pub = _Wire()
+    return node
+
+
+def _block(node, j, pos, vel, acc=None):
+    n = node.N
+    stamp = node.grid.stamp_ns(j * n)
+    times = [u * node.grid.T_s_ns for u in range(len(pos))]
+    name = [conversions.LEG_NAMES[node.axis - 1]]
+    col = None if acc is None else np.reshape(acc, (-1, 1))
+    body = np.reshape(pos, (-1, 1)) if len(pos) else np.empty((0, 1))
+    node._on_block(wire.trajectory(stamp, name, times, body, None if vel is None else np.reshape(vel, (-1, 1)), col))
+
+
+def _measure(node, k, value):
+    lengths = [100.0 + i for i in range(6)]
+    lengths[node.axis - 1] = value
+    node._on_measured(wire.joint_state(node.grid.stamp_ns(k), conversions.LEG_NAMES, lengths))
+
+
+def _commands(node):
+    return [wire.read_joint_state_values(d) for d in node._pub.sent]
+
+
+def test_an_axis_node_commands_a_tick_only_with_its_block_its_measurement_and_the_clock(ros_context):
+    node = _node(Recording, ros_context, axis=3, T_p_s=0.004, T_s_s=0.001, gain=2.0)
+    try:
+        assert node.N == 4 and node.params['gain'] == 2.0 and node.names == ['leg_3']
+        pos, vel = [10.0, 10.5, 11.0, 11.5], [500.0, 500.0, 500.0, 500.0]
+        _block(node, 0, pos, vel)
+        _measure(node, -1, 9.0)
+        assert node.calls == []  # the clock has not reached tick 0
+        node.loop.fire(node.grid.stamp_ns(1))  # ticks 0 and 1 fired
+        assert [c[0] for c in node.calls] == [0]  # tick 1 waits for the measurement stamped 0
+        _measure(node, 0, 10.25)
+        assert [c[0] for c in node.calls] == [0, 1]
+        assert node.calls[1] == (1, Setpoint(10.5, 500.0, None), 10.25)
+        sent = _commands(node)
+        stamp, names, position, velocity, _ = sent[1]
+        assert stamp == node.grid.stamp_ns(1) and names == ('leg_3',)
+        assert position == (10.5 + 2.0 * (10.5 - 10.25),) and velocity == (10.25,)
+        # ticks 2, 3 with their measurements; tick 4 needs block 1, which is the end of the path
+        _measure(node, 1, 10.5)
+        _measure(node, 2, 11.0)
+        node.loop.fire(node.grid.stamp_ns(5))
+        assert [c[0] for c in node.calls] == [0, 1, 2, 3]
+        _measure(node, 3, 11.5)
+        assert len(node._pub.sent) == 4
+        _block(node, 1, [], None)
+        assert node.finished == [(4, 11.5)] and node.loop.finished
+        stamp, _, position, velocity, _ = _commands(node)[4]
+        assert stamp == node.grid.stamp_ns(4) and position == () and velocity == ()
+        _measure(node, 4, 11.5)
+        node.loop.fire(node.grid.stamp_ns(9))
+        assert len(node._pub.sent) == 5  # nothing after the end
+    finally:
+        node.destroy_node()
+
+
+def test_accelerations_in_a_block_reach_the_law(ros_context):
+    node = _node(Recording, ros_context, T_p_s=0.002, T_s_s=0.001)
+    try:
+        _block(node, 0, [1.0, 2.0], [3.0, 4.0], acc=[-7.5, 8.25])
+        _measure(node, -1, 0.0)
+        _measure(node, 0, 0.5)
+        node.loop.fire(node.grid.stamp_ns(1))
+        assert [c[1] for c in node.calls] == [Setpoint(1.0, 3.0, -7.5), Setpoint(2.0, 4.0, 8.25)]
+    finally:
+        node.destroy_node()
+
+
+def test_parameters_the_launcher_passes_a_nodes_own_and_the_contract_version(ros_context):
+    with pytest.raises(ParameterError, match=r'^servo: contract_version: 2 is not one of 1$'):
+        _node(Recording, ros_context, contract_version=2)
+    with pytest.raises(ParameterError, match=r'^servo: gain: 11.0 outside \[0.0, 10.0\]'):
+        _node(Recording, ros_context, gain=11.0)
+    with pytest.raises(ParameterError, match=r'T_s_s'):
+        _node(Recording, ros_context, T_p_s=0.001, T_s_s=0.002)  # N < 1
+    names = {s.name for s in AxisNode.PARAMS}
+    assert {'axis', 'T_p_s', 'T_s_s', 'mode', 'contract_version', 'servo', 'kp_1_s', 'ki_1_s2', 'kd', 'kff'} == names
+
+
+def test_hexa_servo_on_the_sdk_gives_pid_servos_bits(ros_context):
+    from hexa_cnc.servo import PidServo
+    from hexa_cnc.servo_node import Servo
+
+    gains = {'kp_1_s': 250.0, 'ki_1_s2': 40.0, 'kd': 0.01, 'kff': 0.9}
+    node = _node(Servo, ros_context, axis=2, servo='pid', T_p_s=0.005, T_s_s=0.001, **gains)
+    try:
+        rng = np.random.default_rng(5)
+        pos, vel = 100.0 + rng.normal(0, 1, 10), rng.normal(0, 50, 10)
+        measured = pos + rng.normal(0, 0.01, 10)
+        _block(node, 0, pos[:5], vel[:5])
+        _block(node, 1, pos[5:], vel[5:])
+        _measure(node, -1, float(measured[0]))
+        for k in range(9):
+            _measure(node, k, float(measured[k + 1]))
+        node.loop.fire(node.grid.stamp_ns(9))
+        oracle = PidServo(1, 0.001, **gains)
+        want = [oracle.step_one(pos[k], vel[k], measured[k]) for k in range(10)]
+        got = [(c[2][0], c[3][0]) for c in _commands(node)]
+        assert got == want  # bit for bit
+        assert abs(want[3][1] - vel[3]) > 1e-3  # a law that acts: not the set-point velocity
+    finally:
+        node.destroy_node()
+
+
+def test_hexa_follower_on_the_sdk_publishes_path_follower_blocks_one_ahead(ros_context):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from hexa_cnc.follower import PathFollower
+    from hexa_cnc.path_follower_node import Follower
+
+    node = Follower(
+        context=ros_context, parameter_overrides=[Parameter('order', value=5), Parameter('T_p_s', value=0.004)]
+    )
+    try:
+        sinks = {i: _Wire() for i in node._pubs}
+        node._pubs = sinks
+        t = np.arange(6) * 0.004
+        pos = 500.0 + np.outer(t**2, np.arange(1, 7))
+        vel = np.outer(2 * t, np.arange(1, 7))
+        acc = np.outer(np.full(6, 2.0), np.arange(1, 7))
+        msg = JointTrajectory(joint_names=list(conversions.LEG_NAMES))
+        for j in range(6):
+            p = JointTrajectoryPoint(positions=list(pos[j]), velocities=list(vel[j]), accelerations=list(acc[j]))
+            p.time_from_start.nanosec = 4_000_000 * j
+            msg.points.append(p)
+        node._on_table(msg)
+        assert all(s.sent == [] for s in sinks.values())  # the timer has not fired for tick 0
+        node.loop.fire(node.ticks.stamp_ns(0))
+        assert [len(s.sent) for s in sinks.values()] == [2] * 6  # blocks 0 and 1
+        oracle = PathFollower(t, pos, vel, acc, 5, 0.004, 0.001, resolution_mm=1e-4)
+        node.loop.fire(node.ticks.stamp_ns(4 * oracle.n_blocks))
+        for i, sink in sinks.items():
+            assert len(sink.sent) == oracle.n_blocks + 1  # and the end marker
+            for j, data in enumerate(sink.sent[:-1]):
+                stamp, names, times, p, v, a = wire.read_trajectory_values(data)
+                _, want_p, want_v = oracle.block(j)
+                assert stamp == node.ticks.stamp_ns(4 * j) and names == (f'leg_{i}',) and a == ()
+                assert p == tuple(want_p[:, i - 1]) and v == tuple(want_v[:, i - 1])
+                assert times == [u * 1_000_000 for u in range(4)]
+            stamp, _, times, p, _, _ = wire.read_trajectory_values(sink.sent[-1])
+            assert stamp == node.ticks.stamp_ns(4 * oracle.n_blocks) and times == [] and p == ()
+    finally:
+        node.destroy_node()
+
+
+def _opened(node):
+    """{topic: message type} of the node's publishers and subscriptions (hexa's own topics)."""
+
+    def kind(t):
+        return f'{t.__module__.split(".")[0]}/{t.__name__}'
+
+    pubs = {p.topic_name: kind(p.msg_type) for p in node.publishers if p.topic_name.startswith('/hexa/')}
+    subs = {s.topic_name: kind(s.msg_type) for s in node.subscriptions if s.topic_name.startswith('/hexa/')}
+    return pubs, subs
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_sdk_nodes_open_the_streams_the_contract_lists(ros_context, mode):
+    from hexa_cnc.path_follower_node import Follower
+
+    servo = Recording(
+        context=ros_context, parameter_overrides=[Parameter('axis', value=5), Parameter('mode', value=mode)]
+    )
+    follower = Follower(context=ros_context, parameter_overrides=[Parameter('mode', value=mode)])
+    try:
+        for node, kind, axes in ((servo, 'servo_i', (5,)), (follower, 'path_follower', range(1, 7))):
+            writes, reads = streams_of(kind)
+            want_pubs = {axis_topic(s, i): s.msg_type for s in writes for i in axes}
+            want_subs = {
+                axis_topic(s, i): s.msg_type
+                for s in reads
+                for i in axes
+                if mode == 'realtime' or not any(r.endswith('(realtime)') and r.startswith(kind) for r in s.readers)
+            }
+            want_subs = {t: m for t, m in want_subs.items() if '/axis_' not in t or t.endswith(f'_{axes[0]}/setpoint')}
+            pubs, subs = _opened(node)
+            assert pubs == want_pubs, kind
+            assert subs == want_subs, kind
+    finally:
+        servo.destroy_node()
+        follower.destroy_node()

@@ -335,8 +335,10 @@ def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(proces
 def test_launcher_rejects_bad_requests_in_one_line(tmp_path, short):
     with pytest.raises(GraphError, match=r'^--mode offline: expected one of lockstep, realtime$'):
         run_graph(short, mode='offline')
-    with pytest.raises(GraphError, match=r'^servo_1: a: not in the ament index'):  # composed: the package's class
+    with pytest.raises(GraphError, match=r"^servo_1: a/b: 'a' is not a valid package name"):  # composed too
         run_graph(short, composed=True, replace={'servo': 'a/b'})
+    with pytest.raises(GraphError, match=r"^a/b: 'a' is not a valid package name"):
+        run_graph(short, replace={'servo': 'a/b'})
     with pytest.raises(GraphError, match=r'^--replace nosuch: no such node'):
         node_plan(short, mode='lockstep', bag_dir=None, replace={'nosuch': 'a/b'})
     (tmp_path / 'exists').mkdir()

@@ -118,6 +118,8 @@ def load_node_class(package: str, executable: str):
     what = f'{package}/{executable}'
     try:
         prefix = Path(get_package_prefix(package))
+    except ValueError as exc:  # not a ROS package name
+        raise GraphError(f'{what}: {exc}') from None
     except PackageNotFoundError:
         raise GraphError(
             f'{package}: not in the ament index (AMENT_PREFIX_PATH); build it with colcon and source its '
@@ -292,6 +294,8 @@ def executable_path(package: str, executable: str) -> Path:
 
     try:
         prefix = get_package_prefix(package)
+    except ValueError as exc:  # not a ROS package name
+        raise GraphError(f'{package}/{executable}: {exc}') from None
     except PackageNotFoundError:
         raise GraphError(
             f'{package}: not in the ament index (AMENT_PREFIX_PATH); run `make build` and '

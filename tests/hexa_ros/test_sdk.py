@@ -227,3 +227,55 @@ def test_sdk_nodes_open_the_streams_the_contract_lists(ros_context, mode):
     finally:
         servo.destroy_node()
         follower.destroy_node()
+
+
+def test_a_follower_that_sends_accelerations_puts_them_in_its_blocks(ros_context):
+    from hexa_cnc.follower import PathFollower
+    from hexa_ros.sdk import FollowerNode, Table
+
+    class Ramp:
+        """A set-point source: PathFollower's blocks, accelerations by differencing its velocities."""
+
+        def __init__(self, table: Table):
+            self.inner = PathFollower(
+                table.t_s, table.position_mm, table.velocity_mm_s, table.accel_mm_s2, 3, 0.002, 0.001
+            )
+            self.n_blocks, self.n_per_block = self.inner.n_blocks, self.inner.n_per_block
+
+        def block(self, j):
+            return self.inner.block(j)
+
+        def accelerations(self, j0, j1):
+            _, _, vel = self.inner.blocks(j0, j1)
+            return np.diff(vel, axis=0, prepend=vel[:1]) / 0.001
+
+    class Sender(FollowerNode):
+        SEND_ACCELERATIONS = True
+
+        def make_source(self, table):
+            return Ramp(table)
+
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    node = Sender(context=ros_context, parameter_overrides=[Parameter('T_p_s', value=0.002)])
+    try:
+        node._pubs = {i: _Wire() for i in node._pubs}
+        msg = JointTrajectory(joint_names=list(conversions.LEG_NAMES))
+        for j in range(4):
+            p = JointTrajectoryPoint(
+                positions=[10.0 + j**2 * (i + 1) for i in range(6)],
+                velocities=[1000.0 * j * (i + 1) for i in range(6)],
+                accelerations=[500.0 * (i + 1) for i in range(6)],
+            )
+            p.time_from_start.nanosec = 2_000_000 * j
+            msg.points.append(p)
+        node._on_table(msg)
+        node.loop.fire(node.ticks.stamp_ns(2 * node.source.n_blocks))
+        for i, sink in node._pubs.items():
+            for j, data in enumerate(sink.sent[:-1]):
+                _, _, _, _, _, a = wire.read_trajectory_values(data)
+                want = node.source.accelerations(j, j + 1)[:, i - 1]
+                assert a == tuple(want) and len(a) == 2
+            assert any(a != 0.0 for d in sink.sent[:-1] for a in wire.read_trajectory_values(d)[5])
+    finally:
+        node.destroy_node()

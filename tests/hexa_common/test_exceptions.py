@@ -13,7 +13,7 @@ PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / p.name / '__init__.py').
 BUILTIN_ERRORS = {'Exception', 'ValueError', 'RuntimeError', 'TypeError', 'OSError', 'KeyError'}
 #: Exported classes that are results, not errors: a controller's abort ends a run with exit 1 and
 #: must never be caught as bad input (exit 2).
-RESULTS = {'hexa_cnc': {'ControllerAbort'}}
+RESULTS = {'hexa_common': {'ControllerAbort'}, 'hexa_cnc': {'ControllerAbort'}}
 
 
 def modules():

@@ -39,10 +39,11 @@ EXPECTED = {
         ('', {'cad_resolution_mm': ERROR_LIMITS['cad_resolution_mm']}),
     ],
     'path_follower': [
-        ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2')),
+        ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2', 'controller', 'servo')),
         ('', {'setpoint_resolution_mm': ERROR_LIMITS['setpoint_resolution_mm']}),
+        ('', GAIN_LIMITS),
     ],
-    'servo': [('', ('servo', 'T_p_s', 'T_s_s')), ('', GAIN_LIMITS)],
+    'servo': [('', ('servo', 'T_p_s', 'T_s_s', 'controller')), ('', GAIN_LIMITS)],
     'evaluator': [('', None), ('errors', None), ('gains', None), ('axis', None)],
     'recorder': [],
 }

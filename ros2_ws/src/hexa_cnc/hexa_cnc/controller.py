@@ -257,7 +257,7 @@ def setpoint_source(
             resolution_mm=resolution_mm,
         )
     cls = load_plugin('set-point source', profile.interpolator, INTERPOLATORS)
-    params = dict(profile.interpolator_params)
+    params = dict(profile.interpolator_params, resolution_mm=resolution_mm)  # the run's set-point digitization
     return _construct(profile, 'interpolator', cls, (table, T_p_s, T_s_s), params, 'interpolator_params')
 
 

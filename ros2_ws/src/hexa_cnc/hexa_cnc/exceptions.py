@@ -8,7 +8,7 @@ run (a following error, a violated tolerance) is a result the runner records (ex
 
 from __future__ import annotations
 
-from hexa_common.exceptions import HexaError
+from hexa_common.exceptions import ControllerAbort, HexaError
 
 __all__ = [
     'ControllerAbort',
@@ -38,31 +38,3 @@ class ServoError(HexaError, ValueError):
 
 class ControllerError(HexaError, ValueError):
     """A controller profile that cannot be used; one line ``file:line:col: field: what``."""
-
-
-class ControllerAbort(Exception):
-    """The controller stopped the run, as the real one would: a result, not an error.
-
-    ``code`` is what a caller branches on: 'following_error' (LinuxCNC; ``message`` in its own
-    words, joints numbered from 0: 'joint 2 following error'), 'PATH_TOLERANCE_VIOLATED' and
-    'GOAL_TOLERANCE_VIOLATED' (control_msgs/FollowJointTrajectory's error codes). ``axis`` is the
-    0-based axis; the runner adds the tick and its time (``tick``, ``t_s``)."""
-
-    def __init__(self, code: str, message: str, *, axis: int | None = None, value_mm=None, limit_mm=None):
-        super().__init__(message)
-        self.code, self.message, self.axis = code, message, axis
-        self.value_mm = None if value_mm is None else float(value_mm)
-        self.limit_mm = None if limit_mm is None else float(limit_mm)
-        self.tick: int | None = None
-        self.t_s: float | None = None
-
-    def to_dict(self) -> dict:
-        return {
-            'code': self.code,
-            'message': self.message,
-            'axis': self.axis,
-            'value_mm': self.value_mm,
-            'limit_mm': self.limit_mm,
-            'tick': self.tick,
-            't_s': self.t_s,
-        }

@@ -1,11 +1,14 @@
-"""path_follower: the paper's joint interpolator (hexa_cnc.follower.PathFollower) on the SDK's
-follower node: one block of N = floor(T_p/T_s) points per axis every T_p, one T_p ahead, on
-/hexa/axis_<i>/setpoint (the contract: hexa_ros.sdk.FollowerNode)."""
+"""path_follower: the controller profile's set-point source on the SDK's follower node: one block
+of N = floor(T_p/T_s) points per axis every T_p, one T_p ahead, on /hexa/axis_<i>/setpoint (the
+contract: hexa_ros.sdk.FollowerNode). The paper's profile interpolates the CAM's table with the
+run's order (hexa_cnc.follower.PathFollower); others name their own (hexa_cnc.controller)."""
 
 from __future__ import annotations
 
-from hexa_cnc.follower import PathFollower
-from hexa_common.limits import SIM_LIMITS
+from types import SimpleNamespace
+
+from hexa_cnc.controller import servo_law, setpoint_source
+from hexa_common.limits import GAIN_LIMITS, SIM_LIMITS
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros.params import ParamSpec
 from hexa_ros.sdk import LOOKAHEAD_BLOCKS, FollowerNode, Table, run
@@ -26,22 +29,43 @@ PARAMS = FollowerNode.PARAMS + [
     ParamSpec.of(
         'setpoint_resolution_mm', ERROR_LIMITS['setpoint_resolution_mm'], 1e-4, 'set-point digitization [mm] (0: off)'
     ),
+    ParamSpec.of('controller', SIM_LIMITS['controller'], 'paper', 'controller profile (built-in or YAML file)'),
+    # the servo law's: accelerations go into the blocks when the law uses them (FF2)
+    ParamSpec.of('servo', SIM_LIMITS['servo'], 'ideal', 'servo law of the paper profile'),
+    ParamSpec.of('kp_1_s', GAIN_LIMITS['kp_1_s'], 300.0, 'PID proportional gain [1/s]'),
+    ParamSpec.of('ki_1_s2', GAIN_LIMITS['ki_1_s2'], 0.0, 'PID integral gain [1/s^2]'),
+    ParamSpec.of('kd', GAIN_LIMITS['kd'], 0.0, 'PID derivative gain [-]'),
+    ParamSpec.of('kff', GAIN_LIMITS['kff'], 1.0, 'velocity feed-forward gain [-]'),
 ]
 
 
 class Follower(FollowerNode):
     PARAMS = PARAMS
 
-    def make_source(self, table: Table) -> PathFollower:
+    def setup(self) -> None:
         p = self.params
-        return PathFollower(
-            table.t_s,
-            table.position_mm,
-            table.velocity_mm_s,
-            table.accel_mm_s2,
-            p['order'],
-            p['T_p_s'],
-            p['T_s_s'],
+        gains = {k: p[k] for k in ('kp_1_s', 'ki_1_s2', 'kd', 'kff')}
+        law = servo_law(p['controller'], n_axes=1, T_s_s=p['T_s_s'], servo=p['servo'], gains=gains)
+        self.SEND_ACCELERATIONS = law.uses_acceleration
+
+    def make_source(self, table: Table):
+        p = self.params
+
+        def rate(values):  # a rate the CAM did not send comes as an empty array
+            return None if values is None or values.size == 0 else values
+
+        cam_table = SimpleNamespace(
+            t_s=table.t_s,
+            length_mm=table.position_mm,
+            velocity_mm_s=rate(table.velocity_mm_s),
+            accel_mm_s2=rate(table.accel_mm_s2),
+        )
+        return setpoint_source(
+            p['controller'],
+            table=cam_table,
+            order=p['order'],
+            T_p_s=p['T_p_s'],
+            T_s_s=p['T_s_s'],
             accel_max_mm_s2=p['accel_max_mm_s2'] or None,
             resolution_mm=p['setpoint_resolution_mm'] or None,
         )

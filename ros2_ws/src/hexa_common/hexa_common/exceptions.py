@@ -11,7 +11,7 @@ segments) reads attributes instead of parsing the message.
 
 from __future__ import annotations
 
-__all__ = ['EXIT_USAGE', 'HexaError', 'InputError', 'PluginError', 'SourceError']
+__all__ = ['EXIT_USAGE', 'ControllerAbort', 'HexaError', 'InputError', 'PluginError', 'SourceError']
 
 #: Exit code of a command refused for bad input (one line on stderr).
 EXIT_USAGE = 2
@@ -57,3 +57,34 @@ class InputError(HexaError, ValueError):
 
 class PluginError(HexaError, ValueError):
     """A plug-in name that names nothing loadable (hexa_common.plugins); one line ``kind: name: why``."""
+
+
+class ControllerAbort(Exception):
+    """The controller stopped the run, as the real one would: a result, not an error (so not a
+    HexaError: it never becomes exit 2). Raised by a servo law (hexa_cnc), caught by the runner
+    and by the SDK's axis node (hexa_ros.sdk), which both end the run there and keep every tick
+    before it; the command then exits 1.
+
+    ``code`` is what a caller branches on: 'following_error' (LinuxCNC; ``message`` in its own
+    words, joints numbered from 0: 'joint 2 following error'), 'PATH_TOLERANCE_VIOLATED' and
+    'GOAL_TOLERANCE_VIOLATED' (control_msgs/FollowJointTrajectory's error codes). ``axis`` is the
+    0-based axis; the runner or the node adds the tick and its time (``tick``, ``t_s``)."""
+
+    def __init__(self, code: str, message: str, *, axis: int | None = None, value_mm=None, limit_mm=None):
+        super().__init__(message)
+        self.code, self.message, self.axis = code, message, axis
+        self.value_mm = None if value_mm is None else float(value_mm)
+        self.limit_mm = None if limit_mm is None else float(limit_mm)
+        self.tick: int | None = None
+        self.t_s: float | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            'code': self.code,
+            'message': self.message,
+            'axis': self.axis,
+            'value_mm': self.value_mm,
+            'limit_mm': self.limit_mm,
+            'tick': self.tick,
+            't_s': self.t_s,
+        }

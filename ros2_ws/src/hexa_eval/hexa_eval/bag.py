@@ -501,11 +501,11 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
     first (lock-step), and ``result.partial`` says how far the run got."""
     import time
 
-    from hexa_eval.runner import SimConfig, evaluate, prepare
+    from hexa_eval.runner import SimConfig, evaluate, evaluate_partial, prepare
 
     wall0 = time.perf_counter()
     stream = stream_of(path)
-    docs = _json_docs(path, ('/hexa/config', '/hexa/status'), stream)
+    docs = _json_docs(path, ('/hexa/config', '/hexa/status', '/hexa/abort'), stream)
     config_doc = docs['/hexa/config'][-1] if docs['/hexa/config'] else None
     if config_doc is None:
         cut = f' (truncated: {stream.messages} complete messages)' if stream.truncated else ''
@@ -537,12 +537,18 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
         )
         if len(ticks.t_s) != int(status['n_ticks']):
             raise BagError(f'{path}: {len(ticks.t_s)} ticks recorded, the plant stepped {status["n_ticks"]}')
-        if not realtime and len(ticks.t_s) != prep.n_ticks:
+        aborts = sorted((d for d in docs['/hexa/abort'] if isinstance(d, dict)), key=lambda d: d.get('tick', 0))
+        aborted = bool(status.get('ended_by')) and bool(aborts)  # the controller ended it: the ticks before
+        if not realtime and not aborted and len(ticks.t_s) != prep.n_ticks:
             raise BagError(f'{path}: {len(ticks.t_s)} ticks recorded, the run has {prep.n_ticks}')
-        errors, summary = evaluate(prep, ticks)
-        return RunResult.from_status(
+        errors, summary = evaluate_partial(prep, ticks) if aborted else evaluate(prep, ticks)
+        result = RunResult.from_status(
             config, ticks, errors, summary, status, time.perf_counter() - wall0, task_feed_m_min(prep.task)
         )
+        result.controller = prep.profile.summary()
+        if aborted:
+            result.abort = {k: v for k, v in aborts[0].items() if k != 'node'}
+        return result
     return _partial_result(path, stream, config, prep, streams, statuses, wall0)
 
 

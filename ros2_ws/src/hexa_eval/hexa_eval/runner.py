@@ -31,7 +31,7 @@ from hexa_cnc.controller import ControllerProfile, command_interface, load_profi
 from hexa_cnc.exceptions import ControllerAbort
 from hexa_cnc.servo import IdealServo
 from hexa_common.limits import check_fields
-from hexa_common.timegrid import seconds_to_ns
+from hexa_common.timegrid import seconds_to_ns, tick_time_s
 from hexa_eval.exceptions import MetricsError
 from hexa_eval.inputs import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS, InputError, check_allocation, cross_check
 from hexa_eval.metrics import Summary, SummaryAccumulator, TickErrors, summarize, tick_errors
@@ -444,12 +444,12 @@ def _setpoint_accel(source, k0: int, k1: int, servo):
     return source.accelerations(k0, k1)
 
 
-def _abort_time(abort: ControllerAbort | None, t_s, first_tick: int, T_s_s: float) -> None:
-    """Stamp the abort with its tick's time: t_s holds the ticks from first_tick on; one past
-    their end is the goal check after the last tick."""
+def _abort_time(abort: ControllerAbort | None, config: SimConfig, n_per_block: int) -> None:
+    """Stamp the abort with its tick's time, k T_p + u T_s as the grid computes it everywhere
+    (hexa_common.timegrid.tick_time_s; the SDK's axis node times a graph's abort the same way)."""
     if abort is not None:
-        j = abort.tick - first_tick
-        abort.t_s = float(t_s[j]) if j < len(t_s) else float(t_s[-1] + T_s_s)
+        k, u = divmod(abort.tick, n_per_block)
+        abort.t_s = float(tick_time_s(k, u, config.T_p_s, config.T_s_s))
 
 
 def _simulate(config: SimConfig, progress=None) -> SimResult:
@@ -473,7 +473,7 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
         servo, plant, setpoint, setpoint_v, last, tick_progress, _setpoint_accel(f, 0, f.n_blocks, servo)
     )
     abort = abort or _finish(servo, last, len(t_s))
-    _abort_time(abort, t_s, 0, config.T_s_s)
+    _abort_time(abort, config, f.n_per_block)
     n = len(measured)  # the ticks commanded (all but those from an abort on)
     t_s, setpoint = t_s[:n], setpoint[:n]
     if n:
@@ -567,7 +567,7 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
         command_mm, command_mm_s, measured, sampled, last, abort = _servo_and_plant(
             servo, plant, setpoint, setpoint_v, last, None, _setpoint_accel(f, k0, k1, servo), k0 * f.n_per_block
         )
-        _abort_time(abort, t_s, k0 * f.n_per_block, config.T_s_s)
+        _abort_time(abort, config, f.n_per_block)
         if abort is not None:
             t_s, setpoint = t_s[: len(measured)], setpoint[: len(measured)]
             if not len(t_s):
@@ -605,7 +605,7 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
             break
     if abort is None:
         abort = _finish(servo, last, f.n_blocks * f.n_per_block)
-        _abort_time(abort, [t_last], abort.tick - 1 if abort else 0, config.T_s_s)
+        _abort_time(abort, config, f.n_per_block)
     summary = acc.summary(prep.config.tolerance_um) if acc.n_ticks else None
     return SimResult(
         config,

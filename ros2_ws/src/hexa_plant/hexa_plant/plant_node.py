@@ -8,7 +8,9 @@ and publishes, stamped k, /hexa/joint_states (encoder readings, the servos' feed
 'block', the default: one stacked Newton call per block, the same bits as one per tick at a
 tenth of the cost) or every tick (fkp_batch 'tick'). Only then does /clock advance to k+1.
 Before tick 0 it publishes the axes' start lengths stamped k = -1. Six empty commands end
-the run: /hexa/status 'done'. While waiting it republishes /clock and, after watchdog_s
+the run: /hexa/status 'done'. Fewer than six end it too, at the tick before: a servo whose
+controller aborted the run (hexa_ros.sdk, /hexa/abort) answers its tick with the end marker;
+'done' then names it (ended_by). While waiting it republishes /clock and, after watchdog_s
 without progress, reports 'stalled' naming the servos whose commands are missing.
 
 Realtime (wall clock): when every reader has matched it announces t0 (a wall time a little
@@ -173,6 +175,7 @@ class PlantNode(Node):
         self.aligned = False  # realtime: timer phase set (align_timer)
         self._timed_from = self._timed_to = None  # wall clock of the timed ticks
         self.finishing = False  # last tick stepped, poses may be pending
+        self.ended_by = None  # the servos that ended the run before the others (a controller abort)
         self._last_lengths = None  # realtime: lengths of the last solved row
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
@@ -384,9 +387,9 @@ class PlantNode(Node):
         cmds = self.inbox.pop(k)
         values = [cmds[i] for i in topics.AXES]
         if END in values:
-            if values.count(END) != len(values):
-                early = [f'servo_{i}' for i, v in cmds.items() if v is END]
-                raise RuntimeError(f'tick {k}: {", ".join(early)} ended the path before the others')
+            # before the table's end, or not all six: a controller's abort, the run ends here
+            if values.count(END) != len(values) or (self.n_table_ticks is not None and k < self.n_table_ticks):
+                self.ended_by = [f'servo_{i}' for i, v in cmds.items() if v is END]
             self._finish()
             self.loop.last_tick = k - 1
             return
@@ -504,6 +507,7 @@ class PlantNode(Node):
                 kernels_compiled=sorted(k for k, v in self._kernels.items() if v == 'compiled'),
                 msolve_calls=self.msolve_budget.calls,
                 msolve_s=round(self.msolve_budget.spent_s, 3),
+                ended_by=self.ended_by,
             )
             if self._timed_from is not None:  # wall time of the ticks after the first block
                 doc.update(

@@ -76,6 +76,17 @@ STREAMS = (
         'leg_i position mm, velocity mm/s, stamp tick k; empty position = end',
     ),
     Stream(
+        topics.ABORT,
+        'std_msgs/String',
+        ('servo_i',),
+        ('evaluator',),
+        'TABLE',
+        'at most once',
+        'JSON {code, message, axis, value_mm, limit_mm, tick, t_s, node}: the controller stopped the run at '
+        'tick (a following error, a tolerance); the axis node then answers that tick with the end marker, '
+        'and the plant ends the run at the tick before',
+    ),
+    Stream(
         topics.JOINT_STATES,
         'sensor_msgs/JointState',
         ('plant',),

@@ -36,8 +36,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from hexa_common.exceptions import ControllerAbort
 from hexa_common.limits import GAIN_LIMITS, SIM_LIMITS
-from hexa_common.timegrid import TickGrid, block_ticks
+from hexa_common.timegrid import TickGrid, block_ticks, tick_time_s
 from hexa_ros import conversions, fanout, qos, topics, wire
 from hexa_ros.exceptions import ParameterError
 from hexa_ros.lockstep import SERVO_PHASE, TickLoop, TickTimer, align_timer
@@ -127,6 +128,10 @@ class AxisNode(Node):
     /hexa/axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks the end
     of the path: finish() is called and an empty command answers it.
 
+    A command() or finish() that raises hexa_common.exceptions.ControllerAbort (a following error,
+    a tolerance) ends the run as a result: the abort goes out on /hexa/abort with its tick and
+    time, and the tick is answered with the end marker (the plant ends the run at the tick before).
+
     Realtime (wall clock): t0 comes from the plant's /hexa/status; each timer call commands the
     current tick (now - t0) // T_s from the latest measurement and the block covering it. A tick
     whose block has not arrived is not commanded (the plant counts it as a missed cycle).
@@ -156,6 +161,7 @@ class AxisNode(Node):
         self._pub = self.create_publisher(
             JointState, topics.axis_command(self.axis), qos.control(p['mode'], p['T_s_s'], writer=True)
         )
+        self._abort_pub = self.create_publisher(String, topics.ABORT, qos.TABLE)
         self.create_subscription(
             JointTrajectory,
             topics.axis_setpoint(self.axis),
@@ -224,13 +230,33 @@ class AxisNode(Node):
 
     def _end(self, k: int, measured: float | None) -> None:
         self.ended = True
-        self.finish(k, measured)
+        try:
+            self.finish(k, measured)
+        except ControllerAbort as abort:
+            self._publish_abort(k, abort)
         self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
 
     def _command(self, k: int, block, u: int, measured: float) -> None:
         pos, vel, acc = block
         setpoint = Setpoint(pos[u], vel[u], None if acc is None else acc[u])
-        self._pub.publish(self._writer.write(self.grid.stamp_ns(k), self.command(k, setpoint, measured)))
+        try:
+            command = self.command(k, setpoint, measured)
+        except ControllerAbort as abort:
+            self.ended = True
+            if not self.realtime:
+                self.loop.last_tick = k
+            self._publish_abort(k, abort)
+            self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
+            return
+        self._pub.publish(self._writer.write(self.grid.stamp_ns(k), command))
+
+    def _publish_abort(self, k: int, abort: ControllerAbort) -> None:
+        """The controller's abort at tick k, timed as the runner times it (k T_p + u T_s)."""
+        abort.tick = int(k)
+        abort.t_s = float(tick_time_s(k // self.N, k % self.N, self.params['T_p_s'], self.params['T_s_s']))
+        doc = dict(abort.to_dict(), node=self.get_name())
+        self._abort_pub.publish(String(data=json.dumps(doc)))
+        self.get_logger().warning(f'{abort.code}: {abort.message} at tick {k}')
 
     # -- realtime
     def _on_status(self, msg: String) -> None:

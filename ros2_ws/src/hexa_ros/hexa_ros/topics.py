@@ -23,6 +23,7 @@ DIAGNOSTICS = '/hexa/diagnostics'  # diagnostic_msgs/DiagnosticArray (evaluator)
 STATUS = '/hexa/status'  # std_msgs/String JSON {state, tick, ...} (plant)
 CONFIG = '/hexa/config'  # std_msgs/String JSON SimConfig (evaluator; for hexa analyze)
 SUMMARY = '/hexa/summary'  # std_msgs/String JSON run summary (evaluator, at the end)
+ABORT = '/hexa/abort'  # std_msgs/String JSON: a controller's abort of the run (an axis node)
 RECORDER_STATUS = '/hexa/recorder_status'  # std_msgs/String JSON (recorder)
 CLOCK = '/clock'  # rosgraph_msgs/Clock (plant, lock-step)
 

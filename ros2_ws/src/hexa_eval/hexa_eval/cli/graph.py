@@ -13,7 +13,7 @@ from pathlib import Path
 
 from hexa_eval.cli.options import add_sim_options, sim_config
 from hexa_eval.cli.progress import progress_bar
-from hexa_eval.cli.simulate import print_result
+from hexa_eval.cli.simulate import EXIT_ABORTED, print_result
 from hexa_eval.exceptions import UsageError
 
 
@@ -80,7 +80,7 @@ def cmd_run(args) -> int:
     print_timing(result, args)
     if args.bag and not args.json:
         print(f'bag: {args.bag}')
-    return 0
+    return EXIT_ABORTED if result.aborted else 0
 
 
 def cmd_analyze(args) -> int:
@@ -101,7 +101,7 @@ def cmd_analyze(args) -> int:
     if partial is not None:
         print(partial.line(args.bag), file=sys.stderr)
         return 1
-    return 0
+    return EXIT_ABORTED if result.aborted else 0
 
 
 def register(subparsers) -> None:

@@ -144,7 +144,7 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
     from hexa_eval.metrics import Summary
     from hexa_eval.runner import SimConfig, Ticks
 
-    summary = Summary.from_dict(summary_doc['summary'])
+    summary = None if summary_doc['summary'] is None else Summary.from_dict(summary_doc['summary'])
     if bag is not None:
         try:
             result = analyze_bag(bag)
@@ -152,6 +152,7 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
             raise GraphError(f'recorder: the bag does not hold the run ({exc})') from None
         result.summary = summary  # the evaluator's live numbers
         result.wall_s = wall_s
+        result.abort, result.controller = summary_doc.get('abort'), prep.profile.summary()
         return result
     doc = summary_doc['result']
     n = int(summary_doc['n_ticks'])
@@ -184,6 +185,8 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
         reported_following_error_um=doc.get('following_error_max_um'),
         ticks_timed=int(doc.get('ticks_timed', 0)),
         ticking_wall_s=float(doc.get('ticking_wall_s', 0.0)),
+        abort=summary_doc.get('abort'),
+        controller=prep.profile.summary(),
     )
 
 

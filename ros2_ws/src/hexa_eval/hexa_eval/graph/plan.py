@@ -7,6 +7,7 @@ and executables are the ``ros2 run`` names.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -165,6 +166,7 @@ def recorded_topics(mode: str) -> list[str]:
             topics.CONFIG,
             topics.STATUS,
             topics.SUMMARY,
+            topics.ABORT,
             topics.JOINT_STATES,
             topics.TRUE_JOINT_STATES,
             topics.TOOL_POSE,
@@ -189,14 +191,19 @@ def node_plan(
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
-    from hexa_cnc.controller import load_profile
+    from hexa_cnc.controller import command_interface, load_profile, servo_law
 
     profile = load_profile(c.controller)
-    if not (profile.uses_run_servo and profile.uses_run_order):
+    if profile.setpoints != 'cam_table':
         raise GraphError(
-            f'--controller {c.controller}: the node graph runs the paper profile only for now; '
-            'hexa sim and hexa compare run every profile'
+            f'--controller {c.controller}: the node graph runs profiles whose set-points are the CAM table '
+            f'(setpoints: cam_table; this one: {profile.setpoints}); hexa sim and hexa compare run every profile'
         )
+    controller = str(Path(c.controller).resolve()) if Path(c.controller).suffix in ('.yaml', '.yml') else c.controller
+    gains = dataclasses.asdict(c.gains)
+    law = servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains)
+    # the plant's drive: put at the command (position) or following it (velocity, the axis model)
+    drive = 'ideal' if command_interface(law) == 'position' else 'pid'
     # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
     # the evaluator (stamps diagnostics with the ticks it evaluated) never read it, and each
     # /clock reader is one more process woken every tick, so they do not subscribe.
@@ -233,6 +240,9 @@ def node_plan(
                 'setpoint_resolution_mm': float(e.setpoint_resolution_mm),
                 'mode': mode,
                 'contract_version': CONTRACT_VERSION,
+                'controller': controller,
+                'servo': c.servo,
+                **{k: float(v) for k, v in gains.items()},
             },
         ),
     ]
@@ -247,6 +257,7 @@ def node_plan(
                     **sim,
                     'axis': i,
                     'servo': c.servo,
+                    'controller': controller,
                     'T_p_s': c.T_p_s,
                     'T_s_s': c.T_s_s,
                     'kp_1_s': float(g.kp_1_s),
@@ -264,7 +275,7 @@ def node_plan(
         'seed': c.seed,
         'T_p_s': c.T_p_s,
         'T_s_s': c.T_s_s,
-        'servo': c.servo,
+        'servo': drive,
         'expected_readers': ((1 + JOINT_STATE_OBSERVERS) if shared_servo_input else JOINT_STATE_READERS)
         + (bag_dir is not None),
         'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),
@@ -277,7 +288,7 @@ def node_plan(
     # The evaluator measures against the nominal task and never uses the CAM's tables.
     specs.append(
         NodeSpec(
-            'evaluator', 'hexa_eval', 'evaluator', {**no_clock, **flatten_config(c.replace(controller_machine=None))}
+            'evaluator', 'hexa_eval', 'evaluator', {**no_clock, **flatten_config(c.replace(controller_machine=None, controller=controller))}
         )
     )
     if bag_dir is not None:

@@ -8,7 +8,11 @@ DIAG_PERIOD_S it evaluates the ticks completed since the last report and publish
 /hexa/diagnostics; when the plant reports 'done' and every tick it stepped has arrived it
 evaluates the whole run with hexa_eval.runner.evaluate (the function `hexa sim` and
 `hexa analyze` use) and publishes /hexa/summary (JSON, transient_local). It also publishes
-the run's SimConfig on /hexa/config so a bag alone can be analysed."""
+the run's SimConfig on /hexa/config so a bag alone can be analysed.
+
+A run the controller aborted (the plant's 'done' names the servos that ended it, ended_by)
+is evaluated over the ticks before the abort once the abort itself (/hexa/abort) has arrived;
+the summary then holds it, and no summary values when no cutting tick ran."""
 
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ from trajectory_msgs.msg import JointTrajectory
 from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS
 from hexa_eval.bag import RunResult, TickStreams, task_feed_m_min
 from hexa_eval.exceptions import BagError, MetricsError
-from hexa_eval.runner import SimConfig, evaluate, prepare
+from hexa_eval.runner import SimConfig, evaluate, evaluate_partial, prepare
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros import conversions, qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
@@ -113,6 +117,7 @@ class Evaluator(Node):
         self.status = None  # the plant's last /hexa/status (tick grid, final counts)
         self.summary = None
         self.result = None
+        self.abort = None  # the controller's abort (/hexa/abort), if one
         self._live_upto = None  # last stamp evaluated live
         self._live = {}
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
@@ -129,6 +134,7 @@ class Evaluator(Node):
         for msg_type, name in streams:
             self._streams_in.subscribe(msg_type, name, qos.OBSERVER)
         self.create_subscription(String, topics.STATUS, self._on_status, qos.STATUS)
+        self.create_subscription(String, topics.ABORT, self._on_abort, qos.TABLE)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, DIAG_PERIOD_S, self._diagnose, clock=steady)
         self._take_timer = create_timer(self, TAKE_PERIOD_S, self._take, clock=steady)
@@ -148,6 +154,13 @@ class Evaluator(Node):
             self.status = doc
         self._maybe_finish()
 
+    def _on_abort(self, msg: String) -> None:
+        doc = json.loads(msg.data)
+        if self.abort is None or doc.get('tick', 0) < self.abort.get('tick', 0):  # the first to trip
+            doc.pop('node', None)
+            self.abort = doc
+        self._maybe_finish()
+
     def _ticks(self, stamps=None):
         st = self.status
         return self.streams.ticks(
@@ -164,7 +177,12 @@ class Evaluator(Node):
         st = self.status
         if self.summary is not None or st is None or st.get('state') != 'done':
             return
+        aborted = bool(st.get('ended_by'))
+        if aborted and self.abort is None:
+            return  # the abort is on its way (another topic: no order between them)
         n, blocks = st['n_ticks'], self.prep.follower.n_blocks + 1  # + the end marker
+        if aborted:  # the follower published as far as the clock went: the blocks up to tick n
+            blocks = min(blocks, n // self.prep.follower.n_per_block + 1)
         if (
             len(self.streams.pose) < n
             or len(self.streams.sampled) < n
@@ -174,7 +192,7 @@ class Evaluator(Node):
             return
         try:
             ticks = self._ticks()
-            errors, summary = evaluate(self.prep, ticks)
+            errors, summary = evaluate_partial(self.prep, ticks) if aborted else evaluate(self.prep, ticks)
         except (BagError, MetricsError) as exc:  # published, so the launcher can name it
             self.summary = False
             self._pub_summary.publish(String(data=json.dumps({'error': f'evaluator: {exc}'})))
@@ -182,10 +200,13 @@ class Evaluator(Node):
         self.result = RunResult.from_status(
             self.config, ticks, errors, summary, st, 0.0, task_feed_m_min(self.prep.task)
         )
-        self.summary = summary
+        self.result.abort = self.abort
+        self.result.controller = self.prep.profile.summary()
+        self.summary = summary if summary is not None else False
         k = (np.asarray(self.streams.stamps(), dtype=np.int64) - int(st['t0_ns'])) // int(st['T_s_ns'])
         doc = {
-            'summary': summary.to_dict(),
+            'summary': None if summary is None else summary.to_dict(),
+            'abort': self.abort,
             'result': self.result.to_dict(),
             'n_ticks': int(len(ticks.t_s)),
             'config': self.config.to_dict(),
@@ -193,7 +214,9 @@ class Evaluator(Node):
             'ticks': k.tolist() if st.get('mode') == 'realtime' else None,
         }
         self._pub_summary.publish(String(data=json.dumps(doc)))
-        final = summary.to_dict()
+        final = {} if summary is None else summary.to_dict()
+        if self.abort is not None:
+            final['aborted'] = self.abort
         if st.get('mode') == 'realtime':
             final.update(
                 missed_cycles=self.result.missed_cycles_total, missed_cycle_share=self.result.missed_cycle_share

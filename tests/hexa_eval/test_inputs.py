@@ -361,7 +361,10 @@ def test_sweep_fields_exit_2_in_one_line_or_reach_the_work(capsys, no_work, tmp_
         (['sim', 'paper-line', '--set', 'T_c_s=nan'], '--set T_c_s=nan: must be a finite number'),
         (['sim', 'paper-line', '--set', 'errors=3'], '--set errors=3: is a group of fields'),
         (['sim', 'paper-line', '--set', 'servo=xyz'], '--set servo=xyz: must be one of ideal, pid'),
-        (['sim', 'paper-line', '--set', 'derivatives=foo'], '--set derivatives=foo: must be one of analytic, finite'),
+        (
+            ['sim', 'paper-line', '--set', 'derivatives=foo'],
+            '--set derivatives=foo: must be one of analytic, finite, positions_only, zero_accelerations',
+        ),
         (
             ['sim', 'paper-line', '--set', 'fkp_iterations=1e9'],
             '--set fkp_iterations=1e9: must be a whole number from 0 to 30',

@@ -72,10 +72,10 @@ class Cam(Node):
 
 
 def _table_msg(table):
+    """The table as a JointTrajectory: the rates it does not send (derivatives: positions_only) are
+    empty fields, so the receiver picks its spline from what is there (SetpointTable.sent)."""
     times_ns = [seconds_to_ns(t) for t in table.t_s]
-    return conversions.trajectory(
-        0, conversions.LEG_NAMES, times_ns, table.length_mm, table.velocity_mm_s, table.accel_mm_s2
-    )
+    return conversions.trajectory(0, conversions.LEG_NAMES, times_ns, *table.sent())
 
 
 def _path_msg(path) -> Path:

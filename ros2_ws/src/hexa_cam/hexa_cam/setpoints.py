@@ -7,7 +7,8 @@ Three products of the CAM stage, all computed with the NOMINAL machine (what the
   nominal curve; the points the CAM considers joined by straight lines;
 - the *set-point table* (§2.7): leg lengths by the IKP at t_k = k T_p with their first and second
   time derivatives, either analytic (from the task's V, omega, A, alpha) or by finite differences of
-  the lengths alone (what a CNC that is given only positions would compute);
+  the lengths alone (what a CNC that is given only positions would compute), or what other senders
+  of a JointTrajectory put in it: positions only, or analytic velocities with accelerations of 0;
 - a *workspace check* of the task against the machine's leg stroke and joint angle limits.
 """
 
@@ -56,10 +57,18 @@ class TheoreticalPath:
         return int(self.t_s.shape[0])
 
 
+#: What the table's rates are (``setpoint_table(derivatives=...)``); hexa_common.limits.DERIVATIVES.
+DERIVATIVES = ('analytic', 'finite', 'positions_only', 'zero_accelerations')
+
+
 @dataclass
 class SetpointTable:
     """Actuator set-points L_i(k T_p), k = 0..K-1, with K - 1 = ceil(duration / T_p): the last rows hold
-    the end pose at rest. Lengths from the IKP of the nominal machine; rates analytic or finite."""
+    the end pose at rest. Lengths from the IKP of the nominal machine; rates as ``derivatives`` says.
+
+    ``velocity_mm_s`` and ``accel_mm_s2`` are always (K, 6) arrays: a rate the table does not send is 0
+    there (what a receiver that needs one fills an absent field with, as joint_trajectory_controller
+    does). What the JointTrajectory to the CNC carries is ``sent()``: None for an absent field."""
 
     t_s: np.ndarray  # (K,)
     length_mm: np.ndarray  # (K, 6)
@@ -67,6 +76,25 @@ class SetpointTable:
     accel_mm_s2: np.ndarray  # (K, 6)
     T_p_s: float
     derivatives: str = 'analytic'
+
+    @property
+    def sends_velocities(self) -> bool:
+        """Whether the table's message carries velocities (all but positions_only)."""
+        return self.derivatives != 'positions_only'
+
+    @property
+    def sends_accelerations(self) -> bool:
+        """Whether the table's message carries accelerations (zero_accelerations sends zeros)."""
+        return self.derivatives != 'positions_only'
+
+    def sent(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """(length_mm, velocity_mm_s or None, accel_mm_s2 or None): the fields of the JointTrajectory
+        the CAM sends (hexa_cam.cam_node); a receiver picks its spline from what is there."""
+        return (
+            self.length_mm,
+            self.velocity_mm_s if self.sends_velocities else None,
+            self.accel_mm_s2 if self.sends_accelerations else None,
+        )
 
 
 # ============================================================================ theoretical path
@@ -280,12 +308,14 @@ def setpoint_table(
 
     derivatives='analytic': hexa_plant.kinematics.leg_rates from the task's V, omega, A, alpha (exact);
     'finite': differences of the length table alone, second order (central inside, one-sided at the
-    ends), as a CNC given only positions would compute them.
+    ends), as a CNC given only positions would compute them; 'positions_only': no rates are sent
+    (``SetpointTable.sent()`` has None; the arrays hold 0); 'zero_accelerations': the analytic
+    velocities with accelerations of 0, what many JointTrajectory senders fill the field with.
     cad_resolution_mm > 0 models the CAD file precision (paper §4.9): the Cartesian set-point positions
     are rounded to multiples of it before the IKP (the orientation and the analytic rates are not).
     """
-    if derivatives not in ('analytic', 'finite'):
-        raise ValueError(f"derivatives: expected 'analytic' or 'finite', got {derivatives!r}")
+    if derivatives not in DERIVATIVES:
+        raise ValueError(f'derivatives: expected one of {", ".join(DERIVATIVES)}, got {derivatives!r}')
     resolution = float(cad_resolution_mm)
     if not (math.isfinite(resolution) and resolution >= 0.0):
         raise ValueError(f'cad_resolution_mm: expected a finite number >= 0, got {cad_resolution_mm!r}')
@@ -298,12 +328,16 @@ def setpoint_table(
         s = task.evaluate(t[rows])
         position = np.round(s.position_mm / resolution) * resolution if resolution > 0.0 else s.position_mm
         length[rows] = kinematics.ikp(machine, position, s.R)
-        if derivatives == 'analytic':
+        if derivatives in ('analytic', 'zero_accelerations'):
             vel[rows], acc[rows] = kinematics.leg_rates(
                 machine, position, s.R, s.velocity_mm_s, s.omega_rad_s, s.accel_mm_s2, s.alpha_rad_s2
             )
-    if derivatives != 'analytic':
+    if derivatives == 'finite':
         vel, acc = _finite_rates(length, float(T_p_s))
+    elif derivatives == 'positions_only':
+        vel, acc = np.zeros_like(length), np.zeros_like(length)
+    elif derivatives == 'zero_accelerations':
+        acc = np.zeros_like(length)
     return SetpointTable(t, length, vel, acc, float(T_p_s), derivatives)
 
 

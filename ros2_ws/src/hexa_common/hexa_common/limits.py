@@ -113,7 +113,7 @@ def check_fields(obj, limits: dict[str, Limit]) -> None:
 # -- the tables of SimConfig, PidGains and AxisLimits ------------------------------------------
 ORDERS = (1, 2, 21, 3, 5)  # hexa_cnc.interpolation.ORDERS (tests check they agree)
 SERVO_MODES = ('ideal', 'pid')
-DERIVATIVES = ('analytic', 'finite')
+DERIVATIVES = ('analytic', 'finite', 'positions_only', 'zero_accelerations')  # hexa_cam.setpoints.DERIVATIVES
 
 #: SimConfig's own fields (seconds, m/min, mm, µm as in SimConfig; hexa_eval.runner.SimConfig checks
 #: them). The nodes (hexa_cam / hexa_cnc / hexa_plant / hexa_eval *_node.py) declare their

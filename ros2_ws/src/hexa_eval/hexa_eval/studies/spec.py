@@ -39,7 +39,6 @@ from hexa_plant.errors import ErrorModel
 SIGNIFICANT_DIGITS = 12
 #: At most this many runs in one sweep (the expansion is held in memory).
 MAX_RUNS = 1_000_000
-DERIVATIVES = ('analytic', 'finite')
 ERROR_MODES = ('on', 'off')
 
 

@@ -102,9 +102,12 @@ class PidC:
             elif self.cmd_ddd < -g['maxcmd_ddd']:
                 self.cmd_ddd = -g['maxcmd_ddd']
         tmp1 = g['bias'] + g['pgain'] * tmp1 + g['igain'] * self.error_i + g['dgain'] * self.error_d
-        tmp1 += command * g['ff0gain'] + self.cmd_d * g['ff1gain'] + self.cmd_dd * g['ff2gain'] + self.cmd_ddd * g[
-            'ff3gain'
-        ]
+        tmp1 += (
+            command * g['ff0gain']
+            + self.cmd_d * g['ff1gain']
+            + self.cmd_dd * g['ff2gain']
+            + self.cmd_ddd * g['ff3gain']
+        )
         if g['maxoutput'] != 0.0:
             if tmp1 > g['maxoutput']:
                 tmp1 = g['maxoutput']
@@ -282,9 +285,7 @@ def test_following_error_aborts_on_the_axis_too_slow():
     speed = 100.0  # mm/s ramp on every joint
     axis = SlowAxis(np.zeros(n), tau=0.01, v_max=[500, 500, 60, 500, 500, 500])  # joint 2 tops at 60 mm/s
     ferror, min_ferror, v_limit = 1.0, 0.05, 200.0
-    law = LinuxCncPid(
-        n, T_S, p=200.0, ff1=1.0, ferror_mm=ferror, min_ferror_mm=min_ferror, max_velocity_mm_s=v_limit
-    )
+    law = LinuxCncPid(n, T_S, p=200.0, ff1=1.0, ferror_mm=ferror, min_ferror_mm=min_ferror, max_velocity_mm_s=v_limit)
     prev_cmd, prev_v = np.zeros(n), np.zeros(n)
     with pytest.raises(ControllerAbort) as info:
         for k in range(5000):

@@ -119,6 +119,16 @@ def test_ticks_are_the_path_followers_floats_and_blocks_are_bit_identical():
     assert np.array_equal(p[:-1], whole[1]) and np.array_equal(v[:-1], whole[2])
 
 
+def test_resolution_rounds_the_positions_only():
+    t, pos, vel, acc = random_table(8)
+    exact = JtcSampler.from_arrays(t, pos, vel, acc, T_p_s=T_P, T_s_s=T_S)
+    coarse = JtcSampler.from_arrays(t, pos, vel, acc, T_p_s=T_P, T_s_s=T_S, resolution_mm=0.01)
+    (_, p0, v0), (_, p1, v1) = exact.trajectory(), coarse.trajectory()
+    assert np.array_equal(v0, v1)
+    assert np.abs(p1 - p0).max() <= 0.005 + 1e-12 and np.abs(p1 - p0).max() > 1e-3
+    np.testing.assert_allclose(np.round(p1 / 0.01) * 0.01, p1, rtol=0, atol=1e-12)
+
+
 def test_trajectories_jtc_rejects():
     t, pos, vel, acc = random_table(7, rest_end=False)
     with pytest.raises(FollowerError, match='last point of joint'):

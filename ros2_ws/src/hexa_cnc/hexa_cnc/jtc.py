@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from hexa_cnc.digitization import quantize
 from hexa_cnc.exceptions import ControllerAbort, FollowerError, ServoError
 from hexa_cnc.follower import TABLE_TIME_TOL_REL, samples_per_interval
 from hexa_cnc.servo import ServoCommand, _ServoBase
@@ -174,10 +175,19 @@ class JtcSampler:
     interpolation_method : 'splines' (JTC's default) or 'none'.
     allow_nonzero_velocity_at_trajectory_end : JTC's parameter (False: a last point moving faster
         than float epsilon is refused, as JTC rejects the goal).
+    resolution_mm : optional set-point resolution: the emitted positions are rounded to its multiples
+        (hexa's signal digitization, as PathFollower's; not JTC's own). The rates are not.
     """
 
     def __init__(
-        self, table, T_p_s, T_s_s, *, interpolation_method='splines', allow_nonzero_velocity_at_trajectory_end=False
+        self,
+        table,
+        T_p_s,
+        T_s_s,
+        *,
+        interpolation_method='splines',
+        allow_nonzero_velocity_at_trajectory_end=False,
+        resolution_mm=None,
     ):
         if interpolation_method not in INTERPOLATION_METHODS:
             raise _ffail(
@@ -213,6 +223,12 @@ class JtcSampler:
         self.points_ns = seconds_to_ns(t)  # time_from_start, as the CAM's message carries them
         if np.any(np.diff(self.points_ns) <= 0):
             raise _ffail('table_t_s', 'times are not strictly increasing')
+        self.resolution_mm = None
+        if resolution_mm is not None:
+            res = float(resolution_mm)
+            if not (math.isfinite(res) and res > 0.0):
+                raise _ffail('resolution_mm', f'must be finite and > 0 mm, got {resolution_mm!r}')
+            self.resolution_mm = res
         self.n_axes = n
         self.n_blocks = K - 1
         self._u = np.arange(self.n_per_block)
@@ -278,6 +294,8 @@ class JtcSampler:
                 a0, a1 = ends(self.accel_mm_s2)
                 p, v, a = interpolate(self.kind, T, so_far, self.length_mm[i], self.length_mm[i + 1], v0, v1, a0, a1)
                 pos[inside], vel[inside], acc[inside] = p, v, a
+        if self.resolution_mm is not None:
+            pos = quantize(pos, self.resolution_mm)
         return pos, vel, acc
 
     def _times(self, start, stop):

@@ -325,8 +325,9 @@ def test_goal_checks_the_stopped_velocity_with_a_velocity_state():
     law = JtcPid(1, T_S, goal_tolerance_mm=0.01, goal_time_s=0.1, stopped_velocity_tolerance_mm_s=0.5)
     law.step([1.0], [0.0], [0.999])
     assert law.finish([0.9992]) == 'SUCCESSFUL'  # 0.2 mm/s
-    with pytest.raises(ControllerAbort, match='GOAL|goal'):
+    with pytest.raises(ControllerAbort, match='velocity error -1 mm/s') as info:
         law.finish([1.0])  # within 0.01 mm, but still moving at 1 mm/s
+    assert info.value.code == 'GOAL_TOLERANCE_VIOLATED' and info.value.axis == 0
 
 
 @pytest.mark.parametrize(
@@ -338,6 +339,9 @@ def test_goal_checks_the_stopped_velocity_with_a_velocity_state():
         (dict(goal_tolerance_mm=-1.0), 'goal_tolerance_mm'),
         (dict(velocity_state='encoder'), 'velocity_state'),
         (dict(p=math.inf), 'p'),
+        (dict(u_clamp_max='fast'), 'u_clamp_max'),
+        (dict(i_clamp_min=math.nan), 'i_clamp_min'),
+        (dict(path_tolerance_mm=['a', 0.1, 0.1]), 'path_tolerance_mm'),
     ],
 )
 def test_bad_parameters(kwargs, field):

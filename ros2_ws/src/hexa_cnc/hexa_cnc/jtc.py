@@ -347,14 +347,25 @@ class JtcSampler:
 
 def _per_joint(name, value, n_axes, *, nonnegative=True) -> np.ndarray:
     """A tolerance or gain given once for every joint or as a list of n_axes values."""
-    arr = np.atleast_1d(np.asarray(value if value is not None else 0.0, dtype=float))
-    if arr.shape == (1,):
-        arr = np.full(n_axes, arr[0])
-    if arr.shape != (n_axes,):
-        raise _fail(name, f'must be one number or {n_axes}, got {arr.shape[0]}')
-    for x in arr:
-        _number(name, x, nonnegative=nonnegative)
-    return arr
+    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    if len(values) == 1:
+        values = values * n_axes
+    if len(values) != n_axes:
+        raise _fail(name, f'must be one number or {n_axes}, got {len(values)}')
+    return np.array([_number(name, x, nonnegative=nonnegative) for x in values])
+
+
+def _bound(name, value) -> float:
+    """A clamp: a float, +-inf allowed (JTC's .inf defaults), not NaN."""
+    if isinstance(value, (bool, np.bool_)):
+        raise _fail(name, f'{value!r} is not a number')
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise _fail(name, f'{value!r} is not a number') from None
+    if math.isnan(out):
+        raise _fail(name, 'is NaN')
+    return out
 
 
 class JtcPid(_ServoBase):
@@ -432,9 +443,7 @@ class JtcPid(_ServoBase):
 
     @staticmethod
     def _clamp_pair(name, low, high):
-        lo, hi = float(low), float(high)
-        if math.isnan(lo) or math.isnan(hi):
-            raise _fail(name, 'min or max is NaN')
+        lo, hi = _bound(f'{name}_min', low), _bound(f'{name}_max', high)
         if lo > hi:
             raise _fail(name, f'min {lo!r} exceeds max {hi!r}')
         return hi, lo
@@ -540,19 +549,23 @@ class JtcPid(_ServoBase):
         e = goal - measured
         tol = self.goal_tolerance_mm
         outside = (tol > 0.0) & (np.abs(e) > tol)
+        moving = np.zeros(self.n_axes, dtype=bool)
         if self.velocity_state == 'difference' and self.stopped_velocity_tolerance_mm_s > 0.0:
             e_dot = self._error_dot(goal_v, measured, self._previous_measured)
-            outside |= np.abs(e_dot) > self.stopped_velocity_tolerance_mm_s
-        if not outside.any():
+            moving = np.abs(e_dot) > self.stopped_velocity_tolerance_mm_s
+        if not (outside | moving).any():
             return 'SUCCESSFUL'
         if self.goal_time_s != 0.0 and time_after_end_s > self.goal_time_s:
-            j = int(np.argmax(outside))
+            j = int(np.argmax(outside | moving))
             over = time_after_end_s - self.goal_time_s
             late = 'the run ended' if math.isinf(over) else f'exceeding by {over:g} seconds'
+            what = f'goal error {e[j]:.6g} mm, tolerance {tol[j]:g} mm'
+            if moving[j]:
+                stopped = self.stopped_velocity_tolerance_mm_s
+                what += f', velocity error {e_dot[j]:.6g} mm/s, stopped_velocity_tolerance {stopped:g} mm/s'
             raise ControllerAbort(
                 'GOAL_TOLERANCE_VIOLATED',
-                f'Aborted due to goal_time_tolerance ({late}): joint {j} goal error {e[j]:.6g} mm, '
-                f'tolerance {tol[j]:g} mm',
+                f'Aborted due to goal_time_tolerance ({late}): joint {j} {what}',
                 axis=j,
                 value_mm=float(e[j]),
                 limit_mm=float(tol[j]),

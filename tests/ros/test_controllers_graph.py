@@ -59,14 +59,21 @@ def profiles(tmp_path, monkeypatch):
     sys.modules.pop('hexa_graph_trip', None)
 
 
-def test_a_profile_through_the_graph_gives_the_bits_of_hexa_sim(short_config, profiles, tmp_path):
-    config = dataclasses.replace(short_config, controller=str(profiles / 'pid.yaml'))
+@pytest.mark.parametrize(
+    'profile, derivatives, name',
+    [('pid.yaml', 'analytic', 'my-pid'), ('jtc', 'positions_only', 'jtc'), ('jtc', 'analytic', 'jtc')],
+)
+def test_a_profile_through_the_graph_gives_the_bits_of_hexa_sim(
+    short_config, profiles, tmp_path, profile, derivatives, name
+):
+    controller = str(profiles / profile) if profile.endswith('.yaml') else profile
+    config = dataclasses.replace(short_config, controller=controller, derivatives=derivatives)
     graph = run_graph(config, bag_dir=tmp_path / 'bag')
     sim = simulate(config)
     assert graph.summary == sim.summary
-    for name in ('measured_mm', 'command_mm_s', 'position_mm'):
-        assert_array_equal(getattr(graph.ticks, name), getattr(sim.ticks, name))
-    assert graph.controller['name'] == 'my-pid' and graph.abort is None
+    for field in ('setpoint_mm', 'measured_mm', 'command_mm_s', 'position_mm'):
+        assert_array_equal(getattr(graph.ticks, field), getattr(sim.ticks, field))
+    assert graph.controller['name'] == name and graph.abort is None
 
 
 @pytest.mark.parametrize('composed', [False, True])

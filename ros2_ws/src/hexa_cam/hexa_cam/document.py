@@ -48,7 +48,10 @@ ORIENTATION_MATCH_TOL_RAD = 1e-6
 BLEND_MAX_TURN_DEG = 179.0
 
 GEOMETRY = ('line', 'arc', 'circle', 'helix', 'spiral', 'spline')
-_SEGMENT_EXTRAS = ('feed_m_min', 'rapid', 'orientation', 'source')
+_SEGMENT_EXTRAS = ('feed_m_min', 'rapid', 'orientation', 'path_control', 'source')
+# G61 / G61.1 / G64: the CNC's path-control mode in effect for a segment (read by a CNC mimic, such as
+# hexa_cnc.trajectory_planner; the task's own timing follows `transition`).
+PATH_CONTROL_MODES = ('exact_path', 'exact_stop', 'blend')
 _TOP_KEYS = (
     'name',
     'units',
@@ -290,8 +293,23 @@ def _segment_spec(r: Reader, item, path, scale, top, default_orientation) -> dic
         if 'orientation' in m
         else copy.deepcopy(default_orientation)
     )
+    if 'path_control' in m:
+        out['path_control'] = _path_control_spec(r, m['path_control'], path + ('path_control',), scale)
     if 'source' in m:
         out['source'] = r.text(m['source'], path + ('source',))
+    return out
+
+
+def _path_control_spec(r: Reader, value, path, scale) -> dict:
+    """{mode: exact_path (G61) | exact_stop (G61.1) | blend (G64), tolerance: P, naive_tolerance: Q}."""
+    m = r.mapping(value, path, 'a mapping {mode: exact_path | exact_stop | blend, tolerance, naive_tolerance}')
+    r.keys(m, path, ('mode', 'tolerance', 'naive_tolerance'), required=('mode',))
+    out = {'mode': r.choice(m['mode'], path + ('mode',), PATH_CONTROL_MODES)}
+    for key in ('tolerance', 'naive_tolerance'):
+        if key in m:
+            if out['mode'] != 'blend':
+                r.fail(path + (key,), f'{key} goes with mode: blend (G64 P Q), not {out["mode"]}')
+            out[key] = r.number(m[key], path + (key,), lo=0.0, lo_open=False) * scale
     return out
 
 

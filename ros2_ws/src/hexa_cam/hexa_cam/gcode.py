@@ -193,6 +193,7 @@ class _Move:
     clockwise: bool = False
     plane: str = 'xy'
     turns: int = 0
+    path_control: dict | None = None  # the G61/G61.1/G64 mode in effect (None: none given)
 
 
 def _code_key(letter: str, value: float) -> str | None:
@@ -217,6 +218,7 @@ class _Interpreter:
         self.arc_incremental = True
         self.motion: str | None = None
         self.feed_mm_min: float | None = None
+        self.path_control: dict | None = None
         self.position: tuple | None = None
         self.a_deg = 0.0
         self.b_deg = 0.0
@@ -446,7 +448,7 @@ class _Interpreter:
             'retract',
         ):
             if group in g:
-                self.set_mode(group, *g[group], v, lineno)
+                self.set_mode(group, *g[group], v, lineno, unit_mm)
         # 5. motion
         if motion_word:
             key, w = motion_word
@@ -513,7 +515,7 @@ class _Interpreter:
         if 'Q' in v and not ('path_control' in g and g['path_control'][0] == 'G64'):
             self.error(lineno, v['Q'].column, 'Q word not used by any command on this line (Q goes with G64)')
 
-    def set_mode(self, group, key, w, v, lineno):
+    def set_mode(self, group, key, w, v, lineno, unit_mm=1.0):
         what = _G_CODES[key][1]
         if group == 'plane':
             changed = key != self.plane
@@ -534,7 +536,16 @@ class _Interpreter:
             changed = None
         if group == 'path_control':
             tol = f', P{v["P"].value:g}' if key == 'G64' and 'P' in v else ''
-            what += f'{tol} (corners follow the task transition: stop)'
+            tol += f', Q{v["Q"].value:g}' if key == 'G64' and 'Q' in v else ''
+            what += f'{tol} (carried on the segments for a CNC mimic; the task timing stops at corners)'
+            mode = {'G61': 'exact_path', 'G61.1': 'exact_stop', 'G64': 'blend'}[key]
+            control = {'mode': mode}
+            for letter, name in (('P', 'tolerance'), ('Q', 'naive_tolerance')):
+                if key == 'G64' and letter in v:
+                    if v[letter].value < 0:
+                        self.error(lineno, v[letter].column, f'G64 {letter} {v[letter].text} must not be negative')
+                    control[name] = v[letter].value * unit_mm
+            self.path_control = control
         elif changed is None:
             what += ' (no effect in hexa)'
         elif not changed:
@@ -587,6 +598,7 @@ class _Interpreter:
         new = _Move(
             rapid, end, None if rapid else self.feed_mm_min, (self.a_deg, a1), (self.b_deg, b1), lineno, anchor.column
         )
+        new.path_control = self.path_control
         if motion in ('G2', 'G3'):
             self.arc(new, motion == 'G2', v, lineno, anchor)
         elif math.dist(self.position, end) <= ZERO_MOVE_TOL_MM:
@@ -717,6 +729,8 @@ def _document(moves: list[_Move], start, name: str, filename: str, rapid_m_min: 
         # The default orientation (+z, R = I) is A = B = 0: only a tilted segment needs to say where it is.
         if any(x != 0.0 for x in mv.a_deg + mv.b_deg):
             seg['orientation'] = {'type': 'rotary', 'a_deg': list(mv.a_deg), 'b_deg': list(mv.b_deg)}
+        if mv.path_control is not None:
+            seg['path_control'] = dict(mv.path_control)
         seg['source'] = f'{filename}:{mv.line}'
         segments.append(seg)
     return {

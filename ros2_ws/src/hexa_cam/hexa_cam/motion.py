@@ -296,6 +296,14 @@ class Task:
         #: Segments where the tool cuts: not rapids, not lead moves. Metrics are taken on these.
         self.cutting = tuple(not p.rapid and p.kind != 'lead' for p in pieces)
         self.origins = tuple(p.origin for p in pieces)
+        #: Per segment: the G61 / G61.1 / G64 mode the program set for it ({mode, tolerance, naive_tolerance},
+        #: docs/task-format.md), None where none was given and on fillets and leads. A CNC mimic reads it.
+        self.path_controls = tuple(
+            copy.deepcopy(document['segments'][p.doc_index].get('path_control'))
+            if p.doc_index >= 0 and p.kind not in ('fillet', 'lead')
+            else None
+            for p in pieces
+        )
         self.T_c_s = document['T_c_ms'] / 1000.0
         self.chord_mm = document['chord_um'] / 1000.0
         self.accel_mm_s2 = document['accel_m_s2'] * 1000.0

@@ -170,7 +170,13 @@ def test_property_speed_within_feed_and_limits_and_ends_at_the_end(steps, contro
     P = path.position_mm
     np.testing.assert_allclose(P[-1], pts[-1], atol=1e-9)
     np.testing.assert_allclose(P[0], pts[0], atol=1e-12)
-    step = np.diff(P, axis=0) / T  # the mean velocity of every trajectory period (1 ms: densely)
-    assert np.linalg.norm(step, axis=1).max() <= feed * (1 + 1e-9) + 1e-9
-    assert np.all(np.abs(step).max(axis=0) <= np.array(vmax) * (1 + 1e-9) + 1e-9)
-    assert path.speed_mm_s.max() <= feed * (1 + 1e-9)
+    # every segment's own speed stays within the feed and its limits, in every period
+    assert path.segment_speeds_mm_s.max() <= feed * (1 + 1e-9)
+    # the path's speed too (the mean velocity of every 1 ms trajectory period, per axis and in norm),
+    # except where a G64 parabolic blend overlaps two moves: LinuxCNC 2.9 adds their speeds there
+    # (tpDoParabolicBlending), which exceeds F when their accelerations differ (docs/controllers.md)
+    step = np.diff(P, axis=0) / T
+    alone = ~(path.overlap[1:] | path.overlap[:-1])
+    assert np.linalg.norm(step[alone], axis=1).max(initial=0.0) <= feed * (1 + 1e-9) + 1e-9
+    assert np.all(np.abs(step[alone]).max(axis=0, initial=0.0) <= np.array(vmax) * (1 + 1e-9) + 1e-9)
+    assert path.speed_mm_s[~path.overlap].max() <= feed * (1 + 1e-9)

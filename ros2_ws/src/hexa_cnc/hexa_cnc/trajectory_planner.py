@@ -147,15 +147,14 @@ def _rotation_angle(R0, R1) -> float:
 
 
 class _TC:
-    """One queued segment (tc_types.h TC_STRUCT, the fields the trapezoidal planner uses)."""
+    """One queued segment (tc_types.h TC_STRUCT: the fields the queueing uses; the per-period state
+    lives in TrajectoryPlanner.plan's lists)."""
 
     __slots__ = (
         'seg', 'ori', 'source', 's_offset', 'motion', 'rapid', 'rotary', 'target', 'nominal_length',
         'reqvel', 'maxvel', 'maxaccel', 'acc_ratio_tan', 'radius', 'term_cond', 'tolerance',
         'kink_vel', 'kink_accel_reduce', 'kink_accel_reduce_prev', 'blend_prev', 'finalvel', 'finalized',
-        'progress', 'currentvel', 'cycle_time', 'splitting', 'remove', 'term_vel', 'active',
-        'blending_next', 'on_final_decel', 'vel_at_blend_start', 'blend_vel', 'target_vel', 'is_blending',
-        'start', 'end', 'u_start', 'u_end', 'is_blend_arc',
+        'active', 'start', 'end', 'u_start', 'u_end', 'is_blend_arc',
     )  # fmt: skip
 
     def __init__(self, **kw):
@@ -166,23 +165,12 @@ class _TC:
         self.blend_prev = False
         self.finalvel = 0.0
         self.finalized = False
-        self.progress = 0.0
-        self.currentvel = 0.0
-        self.splitting = False
-        self.remove = False
-        self.term_vel = 0.0
         self.active = False
-        self.blending_next = False
-        self.on_final_decel = False
-        self.vel_at_blend_start = 0.0
-        self.blend_vel = 0.0
-        self.is_blending = False
         self.acc_ratio_tan = BLEND_ACC_RATIO_TANGENTIAL
         self.radius = math.inf
         self.is_blend_arc = False
         for k, v in kw.items():
             setattr(self, k, v)
-        self.target_vel = self.reqvel
 
     # tangents of the geometry (the segment's own, trimmed lines keep their direction)
     def tangent_start(self):
@@ -224,8 +212,10 @@ class PlannedPath:
     """The planner's output, one row per trajectory period k (t = k T_traj), k = 0 .. K.
 
     position_mm (K+1, 3), R (K+1, 3, 3), speed_mm_s (K+1,) (the planner's current velocity, the sum
-    of both segments' during a parabolic blend), segment (K+1,) index into ``tcs`` of the active
-    segment, blends: the blend arcs inserted (each a hexa_cam.paths.Helix) with the corner they round.
+    of both segments' during a parabolic blend, as emcmotStatus->current_vel), segment_speeds_mm_s
+    (K+1, 2) (the active segment's and the blending next one's), segment (K+1,) index into ``tcs`` of
+    the active segment, overlap (K+1,) True where a parabolic blend moves two segments, blends: the
+    blend arcs inserted (each a hexa_cam.paths.Helix) with the corner they round.
     """
 
     period_s: float
@@ -233,7 +223,9 @@ class PlannedPath:
     position_mm: np.ndarray
     R: np.ndarray
     speed_mm_s: np.ndarray
+    segment_speeds_mm_s: np.ndarray
     segment: np.ndarray
+    overlap: np.ndarray
     blends: list
 
     @property
@@ -371,7 +363,7 @@ class TrajectoryPlanner:
             seg=seg, ori=ori, source=index, motion=motion, rapid=rapid, rotary=rotary,
             target=seg.length_mm, nominal_length=seg.length_mm, reqvel=feed, maxvel=vmax, maxaccel=amax,
             radius=radius, term_cond=_MODE_TERM[control.get('mode', 'exact_stop')],
-            tolerance=float(control.get('tolerance', 0.0) or 0.0), cycle_time=self.period_s,
+            tolerance=float(control.get('tolerance', 0.0) or 0.0),
             start=seg.start_mm.copy(), end=seg.end_mm.copy(),
             u_start=seg.tangent_start(), u_end=seg.tangent_end(),
         )  # fmt: skip
@@ -564,7 +556,7 @@ class TrajectoryPlanner:
         blend = _TC(
             seg=arc, ori=prev.ori, source=prev.source, motion='circular', rapid=prev.rapid, rotary=False,
             target=arc.length_mm, nominal_length=arc.length_mm, reqvel=v_req, maxvel=v_plan, maxaccel=a_max,
-            radius=R_plan, term_cond=TANGENT, tolerance=0.0, cycle_time=self.period_s,
+            radius=R_plan, term_cond=TANGENT, tolerance=0.0,
             start=arc_start, end=arc.end_mm.copy(), u_start=u1.copy(), u_end=u2.copy(), is_blend_arc=True,
         )  # fmt: skip
         blend.s_offset = 0.0
@@ -604,170 +596,148 @@ class TrajectoryPlanner:
             return 0.0
         return min(tc.reqvel, self._max_target_vel(tc))
 
-    def _real_final_vel(self, tc, nexttc) -> float:
-        if tc.term_cond != TANGENT:
-            return 0.0
-        v_next = self._real_target_vel(nexttc) if nexttc is not None else 0.0
-        return min(tc.finalvel, self._real_target_vel(tc), v_next)
-
-    def _trapezoidal_accel(self, tc, nexttc):
-        """tp.c ``tpCalculateTrapezoidalAccel``: (acc, vel_desired)."""
-        tc_target_vel = self._real_target_vel(tc)
-        tc_finalvel = self._real_final_vel(tc, nexttc)
-        dx = tc.target - tc.progress
-        maxaccel = _tangential_max_accel(tc)
-        dt_c = tc.cycle_time
-        discr_term1 = tc_finalvel * tc_finalvel
-        discr_term2 = maxaccel * (2.0 * dx - tc.currentvel * dt_c)
-        tmp_adt = maxaccel * dt_c * 0.5
-        discr_term3 = tmp_adt * tmp_adt
-        discr = discr_term1 + discr_term2 + discr_term3
-        maxnewvel = -tmp_adt
-        if discr > discr_term3:
-            maxnewvel += math.sqrt(discr)
-        newvel = min(max(maxnewvel, -tc_target_vel), tc_target_vel)
-        dt = max(dt_c, TP_TIME_EPSILON)
-        acc = (newvel - tc.currentvel) / dt
-        acc = min(max(acc, -maxaccel), maxaccel)
-        return acc, maxnewvel
-
-    def _update_dist(self, tc, acc, vel_desired):
-        """tp.c ``tcUpdateDistFromAccel``."""
-        v_next = tc.currentvel + acc * tc.cycle_time
-        if v_next < 0.0:
-            v_next = 0.0
-            if tc.target - tc.progress < tc.currentvel * tc.cycle_time:
-                tc.progress = tc.target
-        else:
-            tc.progress += (v_next + tc.currentvel) * 0.5 * tc.cycle_time
-            tc.progress = min(max(tc.progress, 0.0), tc.target)
-        tc.currentvel = v_next
-        tc.on_final_decel = abs(vel_desired - tc.currentvel) < TP_VEL_EPSILON and acc < 0.0
-
-    def _check_end(self, tc, nexttc):
-        """tp.c ``tpCheckEndCondition``."""
-        tc.cycle_time = self.period_s
-        dx = tc.target - tc.progress
-        if dx <= TP_POS_EPSILON:
-            tc.progress = tc.target
-            tc.splitting, tc.cycle_time, tc.term_vel = True, 0.0, tc.currentvel
-            if tc.term_cond in (STOP, EXACT):
-                tc.remove = True
-            return
-        if tc.term_cond in (STOP, EXACT):
-            return
-        v_f = self._real_final_vel(tc, nexttc)
-        v_avg = (tc.currentvel + v_f) / 2.0
-        dt = TP_TIME_EPSILON / 2.0
-        if v_avg > TP_VEL_EPSILON:
-            dt = max(dt, dx / v_avg)
-        elif dx > v_avg * self.period_s and dx > TP_POS_EPSILON:
-            return
-        a = (v_f - tc.currentvel) / dt
-        a_max = _tangential_max_accel(tc)
-        if abs(a) > a_max:
-            a = math.copysign(a_max, a)
-            disc = (tc.currentvel / a) ** 2 + 2.0 / a * dx
-            if disc < 0.0:
-                return
-            if disc < TP_TIME_EPSILON * TP_TIME_EPSILON:
-                dt = -tc.currentvel / a
-            elif a > 0.0:
-                dt = -tc.currentvel / a + math.sqrt(disc)
-            else:
-                dt = -tc.currentvel / a - math.sqrt(disc)
-            v_f = tc.currentvel + dt * a
-        if dt < TP_TIME_EPSILON:
-            tc.progress = tc.target
-            tc.splitting, tc.cycle_time, tc.term_vel = True, 0.0, v_f
-        elif dt < self.period_s:
-            tc.splitting, tc.cycle_time, tc.term_vel = True, dt, v_f
-
-    def _update_cycle(self, tc, nexttc):
-        """tp.c ``tpUpdateCycle`` (trapezoidal; the ramp mode of short tangent segments is not mimicked)."""
-        if not tc.blending_next:
-            tc.vel_at_blend_start = tc.currentvel
-        acc, vel_desired = self._trapezoidal_accel(tc, nexttc)
-        self._update_dist(tc, acc, vel_desired)
-        self._check_end(tc, nexttc)
-
-    def _is_blending(self, tc) -> bool:
-        """tc.c ``tcIsBlending``."""
-        tc.blending_next |= tc.term_cond == PARABOLIC and tc.on_final_decel and tc.currentvel < tc.blend_vel
-        return tc.blending_next
-
-    def _regular_cycle(self, tc, nexttc):
-        """tp.c ``tpHandleRegularCycle``; returns whether nexttc moved (a parabolic blend)."""
-        if tc.remove:
-            return False
-        tc.cycle_time = self.period_s
-        self._update_cycle(tc, nexttc)
-        if nexttc is None:
-            tc.blend_vel = 0.0
-            return False
-        v_this, v_next, _ = self._blend_velocity(tc, nexttc, self._real_target_vel(tc), self._real_target_vel(nexttc))
-        tc.blend_vel, nexttc.blend_vel = v_this, v_next
-        if self._is_blending(tc):
-            # tpUpdateBlend
-            save_vel = nexttc.target_vel
-            dv = tc.vel_at_blend_start - tc.currentvel
-            vel_start = max(tc.vel_at_blend_start, TP_VEL_EPSILON)
-            blend_progress = max(min(dv / vel_start, 1.0), 0.0)
-            blend_scale = tc.vel_at_blend_start / tc.blend_vel if tc.blend_vel > 0.0 else 0.0
-            nexttc.target_vel = blend_progress * nexttc.blend_vel * blend_scale
-            nexttc.is_blending = True
-            self._update_cycle(nexttc, None)
-            nexttc.target_vel = save_vel
-            return True
-        return False
-
-    def _split_cycle(self, tc, nexttc, next2tc):
-        """tp.c ``tpHandleSplitCycle``; returns whether nexttc moved."""
-        if tc.remove:
-            return False
-        tc.progress = tc.target
-        tc.remove = True
-        if nexttc is None:
-            return False
-        if tc.term_cond == TANGENT:
-            nexttc.cycle_time = self.period_s - tc.cycle_time
-            nexttc.currentvel = tc.term_vel
-        self._update_cycle(nexttc, next2tc)
-        return True
-
     def plan(self) -> PlannedPath:
-        """Run the planner every trajectory period until the queue is empty."""
+        """Run the planner every trajectory period until the queue is empty (tp.c ``tpRunCycle``).
+
+        One scalar loop over plain lists, the LinuxCNC functions it follows named where they start
+        (written inline: a method call per function would triple the cost of a period). Once the
+        queue is finalized and with the feed override at 1, a segment's tangential acceleration
+        (``tcGetTangentialMaxAccel``), target velocity (``tpGetRealTargetVel``), final velocity
+        (``tpGetRealFinalVel``) and the blend velocities of each pair (``tpComputeBlendVelocity``)
+        are constants: computed once here.
+        """
         tcs = self.tcs
         n = len(tcs)
-        rows = [(0, 0.0, -1, 0.0, 0.0)]  # (tc, progress, blending tc, its progress, speed) at k = 0
+        Tc = self.period_s
+        target = [tc.target for tc in tcs]
+        a_t = [_tangential_max_accel(tc) for tc in tcs]
+        v_t = [self._real_target_vel(tc) for tc in tcs]
+        term = [tc.term_cond for tc in tcs]
+        stops = [c in (STOP, EXACT) for c in term]
+        parabolic = [c == PARABOLIC for c in term]
+        vf = [
+            min(tcs[i].finalvel, v_t[i], v_t[i + 1] if i + 1 < n else 0.0) if term[i] == TANGENT else 0.0
+            for i in range(n)
+        ]
+        bv_this, bv_next = [0.0] * n, [0.0] * n
+        for i in range(n - 1):
+            bv_this[i], bv_next[i], _ = self._blend_velocity(tcs[i], tcs[i + 1], v_t[i], v_t[i + 1])
+        prog, vel, cyc, tvel = [0.0] * n, [0.0] * n, [Tc] * n, [0.0] * n
+        split, remove, bnext, fdec, vstart = [False] * n, [False] * n, [False] * n, [False] * n, [0.0] * n
+        sqrt = math.sqrt
+
+        def update(i, final_vel):
+            """tpUpdateCycle: tpCalculateTrapezoidalAccel, tcUpdateDistFromAccel, tpCheckEndCondition."""
+            if not bnext[i]:
+                vstart[i] = vel[i]
+            # tpCalculateTrapezoidalAccel
+            dx = target[i] - prog[i]
+            amax = a_t[i]
+            dt_c = cyc[i]
+            cv = vel[i]
+            tmp_adt = amax * dt_c * 0.5
+            term3 = tmp_adt * tmp_adt
+            discr = final_vel * final_vel + amax * (2.0 * dx - cv * dt_c) + term3
+            maxnewvel = -tmp_adt
+            if discr > term3:
+                maxnewvel += sqrt(discr)
+            vt = v_t[i]
+            newvel = vt if maxnewvel > vt else (-vt if maxnewvel < -vt else maxnewvel)
+            acc = (newvel - cv) / (dt_c if dt_c > TP_TIME_EPSILON else TP_TIME_EPSILON)
+            acc = amax if acc > amax else (-amax if acc < -amax else acc)
+            # tcUpdateDistFromAccel
+            v_next = cv + acc * dt_c
+            if v_next < 0.0:
+                v_next = 0.0
+                if dx < cv * dt_c:
+                    prog[i] = target[i]
+            else:
+                p = prog[i] + (v_next + cv) * 0.5 * dt_c
+                prog[i] = target[i] if p > target[i] else (0.0 if p < 0.0 else p)
+            vel[i] = v_next
+            fdec[i] = abs(maxnewvel - v_next) < TP_VEL_EPSILON and acc < 0.0
+            # tpCheckEndCondition
+            cyc[i] = Tc
+            dx = target[i] - prog[i]
+            if dx <= TP_POS_EPSILON:
+                prog[i] = target[i]
+                split[i], cyc[i], tvel[i] = True, 0.0, v_next
+                if stops[i]:
+                    remove[i] = True
+                return
+            if stops[i]:
+                return
+            v_f = final_vel
+            v_avg = (v_next + v_f) / 2.0
+            dt = TP_TIME_EPSILON / 2.0
+            if v_avg > TP_VEL_EPSILON:
+                dt = max(dt, dx / v_avg)
+            elif dx > v_avg * Tc and dx > TP_POS_EPSILON:
+                return
+            a = (v_f - v_next) / dt
+            if a > amax or a < -amax:  # sat_inplace
+                a = amax if a > 0.0 else -amax
+                disc = (v_next / a) ** 2 + 2.0 / a * dx
+                if disc < 0.0:
+                    return
+                if disc < TP_TIME_EPSILON * TP_TIME_EPSILON:
+                    dt = -v_next / a
+                elif a > 0.0:
+                    dt = -v_next / a + sqrt(disc)
+                else:
+                    dt = -v_next / a - sqrt(disc)
+                v_f = v_next + dt * a
+            if dt < TP_TIME_EPSILON:
+                prog[i] = target[i]
+                split[i], cyc[i], tvel[i] = True, 0.0, v_f
+            elif dt < Tc:
+                split[i], cyc[i], tvel[i] = True, dt, v_f
+
+        rows = [(0, 0.0, -1, 0.0, 0.0, 0.0)]  # (tc, progress, blending tc, its progress, both speeds) at k = 0
         h = 0
         while h < n:
-            tc = tcs[h]
-            nexttc = tcs[h + 1] if h + 1 < n else None
-            if not tc.active:  # tpActivateSegment
-                tc.active = True
-                tc.blending_next = False
-                tc.on_final_decel = False
-            tc.is_blending = False
-            if nexttc is not None:
-                nexttc.is_blending = False
-            if tc.splitting:
-                moved = self._split_cycle(tc, nexttc, tcs[h + 2] if h + 2 < n else None)
-            else:
-                moved = self._regular_cycle(tc, nexttc)
-            if tc.remove:  # tpCompleteSegment
-                tc.currentvel = 0.0
+            has_next = h + 1 < n
+            j = h + 1
+            moved = False
+            # tpActivateSegment
+            if not tcs[h].active:
+                tcs[h].active = True
+                bnext[h] = False
+                fdec[h] = False
+            if split[h]:
+                # tpHandleSplitCycle
+                if not remove[h]:
+                    prog[h] = target[h]
+                    remove[h] = True
+                    if has_next:
+                        if term[h] == TANGENT:
+                            cyc[j] = Tc - cyc[h]
+                            vel[j] = tvel[h]
+                        update(j, vf[j] if j + 1 < n else 0.0)
+                        moved = True
+            elif not remove[h]:
+                # tpHandleRegularCycle
+                cyc[h] = Tc
+                update(h, vf[h] if has_next else 0.0)
+                # tcIsBlending (tc->blend_vel from tpComputeBlendVelocity, 0 without a next segment)
+                if has_next:
+                    bnext[h] = bnext[h] or (parabolic[h] and fdec[h] and vel[h] < bv_this[h])
+                    if bnext[h]:
+                        # tpUpdateBlend: the next segment runs this period too (its target velocity is
+                        # its reqvel: tpGetRealTargetVel of an unsynchronized move), with no next of its own
+                        update(j, 0.0)
+                        moved = True
+            if remove[h]:  # tpCompleteSegment
+                vel[h] = 0.0
                 h += 1
-                if moved:
-                    rows.append((h, nexttc.progress, -1, 0.0, nexttc.currentvel))
-                elif h < n:
-                    rows.append((h, tcs[h].progress, -1, 0.0, tcs[h].currentvel))
+                if h < n:
+                    rows.append((h, prog[h], -1, 0.0, vel[h], 0.0))
                 else:
-                    rows.append((n - 1, tcs[n - 1].target, -1, 0.0, 0.0))
+                    rows.append((n - 1, target[n - 1], -1, 0.0, 0.0, 0.0))
             elif moved:
-                rows.append((h, tc.progress, h + 1, nexttc.progress, tc.currentvel + nexttc.currentvel))
+                rows.append((h, prog[h], j, prog[j], vel[h], vel[j]))
             else:
-                rows.append((h, tc.progress, -1, 0.0, tc.currentvel))
+                rows.append((h, prog[h], -1, 0.0, vel[h], 0.0))
             if len(rows) > MAX_CYCLES:
                 raise _fail('plan', f'the program needs more than {MAX_CYCLES} trajectory periods')
         return self._poses(rows)
@@ -811,4 +781,7 @@ class TrajectoryPlanner:
             P[both] += Pb - P0  # the displacements of both segments add (tpAddCurrentPos)
             R[both] = R[both] @ np.transpose(R0, (0, 2, 1)) @ Rb
         k = np.arange(arr.shape[0])
-        return PlannedPath(self.period_s, k * self.period_s, P, R, arr[:, 4].copy(), a, list(self.blends))
+        speeds = arr[:, 4:6].copy()
+        return PlannedPath(
+            self.period_s, k * self.period_s, P, R, speeds[:, 0] + speeds[:, 1], speeds, a, b >= 0, list(self.blends)
+        )

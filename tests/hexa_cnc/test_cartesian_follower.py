@@ -105,7 +105,9 @@ def test_believed_machine_is_the_one_inverted():
     a = CartesianFollower(tk, MACHINE, 0.01, 0.001)
     b = CartesianFollower(tk, other, 0.01, 0.001, max_acceleration_mm_s2=a.planner.limits.max_acceleration_mm_s2)
     np.testing.assert_allclose(b.joint_points_mm, legs(other, b.path.position_mm, b.path.R), atol=1e-9)
-    assert not np.allclose(a.joint_points_mm[: b.joint_points_mm.shape[0]], b.joint_points_mm[: a.joint_points_mm.shape[0]])
+    assert not np.allclose(
+        a.joint_points_mm[: b.joint_points_mm.shape[0]], b.joint_points_mm[: a.joint_points_mm.shape[0]]
+    )
 
 
 def test_default_limits_come_from_the_machine():

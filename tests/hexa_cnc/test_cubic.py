@@ -93,10 +93,7 @@ def test_matches_cubic_c_at_servo_ticks(rate):
 
 
 @settings(max_examples=40, deadline=None)
-@given(
-    st.lists(st.floats(-100, 100, allow_nan=False), min_size=1, max_size=12),
-    st.integers(1, 4),
-)
+@given(st.lists(st.floats(-100, 100, allow_nan=False), min_size=1, max_size=12), st.integers(1, 4))
 def test_property_matches_cubic_c(values, rate):
     q = np.array(values)[:, None]
     T = 0.004

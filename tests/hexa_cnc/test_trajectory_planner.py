@@ -63,7 +63,9 @@ def test_per_axis_limits_reduce_the_tangential_limits():
     # a 45 deg line in XY with X at 30 mm/s and 300 mm/s^2: the tangent may go 30 sqrt(2) mm/s (emccanon)
     F = 100.0
     tk = task([(0, 0, 0), (100, 100, 0)], F, [{'mode': 'exact_stop'}])
-    p = TrajectoryPlanner(tk, T, PlannerLimits(max_velocity_mm_s=(30.0, 1000.0, 1000.0), max_acceleration_mm_s2=(300.0, 1e4, 1e4)))
+    p = TrajectoryPlanner(
+        tk, T, PlannerLimits(max_velocity_mm_s=(30.0, 1000.0, 1000.0), max_acceleration_mm_s2=(300.0, 1e4, 1e4))
+    )
     assert p.tcs[0].maxvel == pytest.approx(30.0 * math.sqrt(2.0), rel=1e-12)
     assert p.tcs[0].maxaccel == pytest.approx(300.0 * math.sqrt(2.0), rel=1e-12)
     path = p.plan()
@@ -151,11 +153,15 @@ def test_path_control_from_gcode():
 
 
 line_programs = st.lists(
-    st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(-40, 40)).filter(lambda p: math.dist(p, (0, 0, 0)) > 1.0),
+    st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(-40, 40)).filter(
+        lambda p: math.dist(p, (0, 0, 0)) > 1.0
+    ),
     min_size=1,
     max_size=4,
 )
-modes = st.sampled_from([{'mode': 'exact_stop'}, {'mode': 'exact_path'}, {'mode': 'blend'}, {'mode': 'blend', 'tolerance': 0.1}])
+modes = st.sampled_from(
+    [{'mode': 'exact_stop'}, {'mode': 'exact_path'}, {'mode': 'blend'}, {'mode': 'blend', 'tolerance': 0.1}]
+)
 
 
 @settings(max_examples=60, deadline=None)

@@ -48,8 +48,6 @@ from hexa_cnc.exceptions import FollowerError
 
 # tp_types.h / tc_types.h / blendmath.h constants
 TP_POS_EPSILON = 1e-12
-TP_VEL_EPSILON = 1e-8
-TP_TIME_EPSILON = 1e-12
 TP_ANGLE_EPSILON = 1e-6
 TP_MIN_ARC_LENGTH = 1e-6
 TP_MIN_ARC_ANGLE = 1e-3
@@ -105,7 +103,9 @@ class PlannerLimits:
                 raise _fail(name, f'must be > 0, got {x!r}')
             object.__setattr__(self, name, x)
         ratio = float(self.arc_blend_tangent_kink_ratio)
-        object.__setattr__(self, 'arc_blend_tangent_kink_ratio', min(max(ratio, 0.001), 0.7071))  # tpGetTangentKinkRatio
+        object.__setattr__(
+            self, 'arc_blend_tangent_kink_ratio', min(max(ratio, 0.001), 0.7071)
+        )  # tpGetTangentKinkRatio
 
 
 # ------------------------------------------------------------------------------ geometry helpers
@@ -148,13 +148,13 @@ def _rotation_angle(R0, R1) -> float:
 
 class _TC:
     """One queued segment (tc_types.h TC_STRUCT: the fields the queueing uses; the per-period state
-    lives in TrajectoryPlanner.plan's lists)."""
+    lives in hexa_cnc.tp_kernels.run_cycles)."""
 
     __slots__ = (
         'seg', 'ori', 'source', 's_offset', 'motion', 'rapid', 'rotary', 'target', 'nominal_length',
         'reqvel', 'maxvel', 'maxaccel', 'acc_ratio_tan', 'radius', 'term_cond', 'tolerance',
         'kink_vel', 'kink_accel_reduce', 'kink_accel_reduce_prev', 'blend_prev', 'finalvel', 'finalized',
-        'active', 'start', 'end', 'u_start', 'u_end', 'is_blend_arc',
+        'start', 'end', 'u_start', 'u_end', 'is_blend_arc',
     )  # fmt: skip
 
     def __init__(self, **kw):
@@ -165,7 +165,6 @@ class _TC:
         self.blend_prev = False
         self.finalvel = 0.0
         self.finalized = False
-        self.active = False
         self.acc_ratio_tan = BLEND_ACC_RATIO_TANGENTIAL
         self.radius = math.inf
         self.is_blend_arc = False
@@ -243,7 +242,9 @@ class TrajectoryPlanner:
     blend: G64 without P).
     """
 
-    def __init__(self, task, period_s: float = 0.001, limits: PlannerLimits | None = None, *, default_path_control=None):
+    def __init__(
+        self, task, period_s: float = 0.001, limits: PlannerLimits | None = None, *, default_path_control=None
+    ):
         try:
             self.period_s = float(period_s)
         except (TypeError, ValueError):
@@ -599,148 +600,40 @@ class TrajectoryPlanner:
     def plan(self) -> PlannedPath:
         """Run the planner every trajectory period until the queue is empty (tp.c ``tpRunCycle``).
 
-        One scalar loop over plain lists, the LinuxCNC functions it follows named where they start
-        (written inline: a method call per function would triple the cost of a period). Once the
-        queue is finalized and with the feed override at 1, a segment's tangential acceleration
-        (``tcGetTangentialMaxAccel``), target velocity (``tpGetRealTargetVel``), final velocity
-        (``tpGetRealFinalVel``) and the blend velocities of each pair (``tpComputeBlendVelocity``)
-        are constants: computed once here.
+        The loop is hexa_cnc.tp_kernels.run_cycles (compiled; the LinuxCNC functions it follows are
+        named there). Once the queue is finalized and with the feed override at 1, a segment's
+        tangential acceleration (``tcGetTangentialMaxAccel``), target velocity
+        (``tpGetRealTargetVel``), final velocity (``tpGetRealFinalVel``) and the blend velocity of
+        each pair (``tpComputeBlendVelocity``) are constants: computed once here.
         """
+        from hexa_cnc.tp_kernels import run_cycles  # numba's import only where a program is run
+
         tcs = self.tcs
         n = len(tcs)
-        Tc = self.period_s
-        target = [tc.target for tc in tcs]
-        a_t = [_tangential_max_accel(tc) for tc in tcs]
         v_t = [self._real_target_vel(tc) for tc in tcs]
-        term = [tc.term_cond for tc in tcs]
-        stops = [c in (STOP, EXACT) for c in term]
-        parabolic = [c == PARABOLIC for c in term]
         vf = [
-            min(tcs[i].finalvel, v_t[i], v_t[i + 1] if i + 1 < n else 0.0) if term[i] == TANGENT else 0.0
+            min(tcs[i].finalvel, v_t[i], v_t[i + 1] if i + 1 < n else 0.0) if tcs[i].term_cond == TANGENT else 0.0
             for i in range(n)
         ]
-        bv_this, bv_next = [0.0] * n, [0.0] * n
+        bv_this = np.zeros(n)
         for i in range(n - 1):
-            bv_this[i], bv_next[i], _ = self._blend_velocity(tcs[i], tcs[i + 1], v_t[i], v_t[i + 1])
-        prog, vel, cyc, tvel = [0.0] * n, [0.0] * n, [Tc] * n, [0.0] * n
-        split, remove, bnext, fdec, vstart = [False] * n, [False] * n, [False] * n, [False] * n, [0.0] * n
-        sqrt = math.sqrt
-
-        def update(i, final_vel):
-            """tpUpdateCycle: tpCalculateTrapezoidalAccel, tcUpdateDistFromAccel, tpCheckEndCondition."""
-            if not bnext[i]:
-                vstart[i] = vel[i]
-            # tpCalculateTrapezoidalAccel
-            dx = target[i] - prog[i]
-            amax = a_t[i]
-            dt_c = cyc[i]
-            cv = vel[i]
-            tmp_adt = amax * dt_c * 0.5
-            term3 = tmp_adt * tmp_adt
-            discr = final_vel * final_vel + amax * (2.0 * dx - cv * dt_c) + term3
-            maxnewvel = -tmp_adt
-            if discr > term3:
-                maxnewvel += sqrt(discr)
-            vt = v_t[i]
-            newvel = vt if maxnewvel > vt else (-vt if maxnewvel < -vt else maxnewvel)
-            acc = (newvel - cv) / (dt_c if dt_c > TP_TIME_EPSILON else TP_TIME_EPSILON)
-            acc = amax if acc > amax else (-amax if acc < -amax else acc)
-            # tcUpdateDistFromAccel
-            v_next = cv + acc * dt_c
-            if v_next < 0.0:
-                v_next = 0.0
-                if dx < cv * dt_c:
-                    prog[i] = target[i]
-            else:
-                p = prog[i] + (v_next + cv) * 0.5 * dt_c
-                prog[i] = target[i] if p > target[i] else (0.0 if p < 0.0 else p)
-            vel[i] = v_next
-            fdec[i] = abs(maxnewvel - v_next) < TP_VEL_EPSILON and acc < 0.0
-            # tpCheckEndCondition
-            cyc[i] = Tc
-            dx = target[i] - prog[i]
-            if dx <= TP_POS_EPSILON:
-                prog[i] = target[i]
-                split[i], cyc[i], tvel[i] = True, 0.0, v_next
-                if stops[i]:
-                    remove[i] = True
-                return
-            if stops[i]:
-                return
-            v_f = final_vel
-            v_avg = (v_next + v_f) / 2.0
-            dt = TP_TIME_EPSILON / 2.0
-            if v_avg > TP_VEL_EPSILON:
-                dt = max(dt, dx / v_avg)
-            elif dx > v_avg * Tc and dx > TP_POS_EPSILON:
-                return
-            a = (v_f - v_next) / dt
-            if a > amax or a < -amax:  # sat_inplace
-                a = amax if a > 0.0 else -amax
-                disc = (v_next / a) ** 2 + 2.0 / a * dx
-                if disc < 0.0:
-                    return
-                if disc < TP_TIME_EPSILON * TP_TIME_EPSILON:
-                    dt = -v_next / a
-                elif a > 0.0:
-                    dt = -v_next / a + sqrt(disc)
-                else:
-                    dt = -v_next / a - sqrt(disc)
-                v_f = v_next + dt * a
-            if dt < TP_TIME_EPSILON:
-                prog[i] = target[i]
-                split[i], cyc[i], tvel[i] = True, 0.0, v_f
-            elif dt < Tc:
-                split[i], cyc[i], tvel[i] = True, dt, v_f
-
-        rows = [(0, 0.0, -1, 0.0, 0.0, 0.0)]  # (tc, progress, blending tc, its progress, both speeds) at k = 0
-        h = 0
-        while h < n:
-            has_next = h + 1 < n
-            j = h + 1
-            moved = False
-            # tpActivateSegment
-            if not tcs[h].active:
-                tcs[h].active = True
-                bnext[h] = False
-                fdec[h] = False
-            if split[h]:
-                # tpHandleSplitCycle
-                if not remove[h]:
-                    prog[h] = target[h]
-                    remove[h] = True
-                    if has_next:
-                        if term[h] == TANGENT:
-                            cyc[j] = Tc - cyc[h]
-                            vel[j] = tvel[h]
-                        update(j, vf[j] if j + 1 < n else 0.0)
-                        moved = True
-            elif not remove[h]:
-                # tpHandleRegularCycle
-                cyc[h] = Tc
-                update(h, vf[h] if has_next else 0.0)
-                # tcIsBlending (tc->blend_vel from tpComputeBlendVelocity, 0 without a next segment)
-                if has_next:
-                    bnext[h] = bnext[h] or (parabolic[h] and fdec[h] and vel[h] < bv_this[h])
-                    if bnext[h]:
-                        # tpUpdateBlend: the next segment runs this period too (its target velocity is
-                        # its reqvel: tpGetRealTargetVel of an unsynchronized move), with no next of its own
-                        update(j, 0.0)
-                        moved = True
-            if remove[h]:  # tpCompleteSegment
-                vel[h] = 0.0
-                h += 1
-                if h < n:
-                    rows.append((h, prog[h], -1, 0.0, vel[h], 0.0))
-                else:
-                    rows.append((n - 1, target[n - 1], -1, 0.0, 0.0, 0.0))
-            elif moved:
-                rows.append((h, prog[h], j, prog[j], vel[h], vel[j]))
-            else:
-                rows.append((h, prog[h], -1, 0.0, vel[h], 0.0))
-            if len(rows) > MAX_CYCLES:
-                raise _fail('plan', f'the program needs more than {MAX_CYCLES} trajectory periods')
-        return self._poses(rows)
+            bv_this[i] = self._blend_velocity(tcs[i], tcs[i + 1], v_t[i], v_t[i + 1])[0]
+        flags = lambda cond: np.array([cond(tc.term_cond) for tc in tcs], dtype=np.bool_)  # noqa: E731
+        seg_a, prog_a, seg_b, prog_b, vel_a, vel_b = run_cycles(
+            self.period_s,
+            np.array([tc.target for tc in tcs]),
+            np.array([_tangential_max_accel(tc) for tc in tcs]),
+            np.array(v_t),
+            np.array(vf),
+            flags(lambda c: c in (STOP, EXACT)),
+            flags(lambda c: c == PARABOLIC),
+            flags(lambda c: c == TANGENT),
+            bv_this,
+            MAX_CYCLES,
+        )
+        if seg_a.shape[0] == 0:
+            raise _fail('plan', f'the program needs more than {MAX_CYCLES} trajectory periods')
+        return self._poses(seg_a, prog_a, seg_b, prog_b, vel_a, vel_b)
 
     # ------------------------------------------------------------------ poses
     def _eval(self, idx, s):
@@ -767,12 +660,7 @@ class TrajectoryPlanner:
             R[part] = np.asarray(tc.ori.rotation(u)).reshape(-1, 3, 3)
         return P, R
 
-    def _poses(self, rows) -> PlannedPath:
-        arr = np.array(rows, dtype=float)
-        a = arr[:, 0].astype(int)
-        sa = arr[:, 1]
-        b = arr[:, 2].astype(int)
-        sb = arr[:, 3]
+    def _poses(self, a, sa, b, sb, vel_a, vel_b) -> PlannedPath:
         P, R = self._eval(a, sa)
         both = np.flatnonzero(b >= 0)
         if both.size:
@@ -780,8 +668,8 @@ class TrajectoryPlanner:
             P0, R0 = self._eval(b[both], np.zeros(both.size))
             P[both] += Pb - P0  # the displacements of both segments add (tpAddCurrentPos)
             R[both] = R[both] @ np.transpose(R0, (0, 2, 1)) @ Rb
-        k = np.arange(arr.shape[0])
-        speeds = arr[:, 4:6].copy()
+        k = np.arange(a.shape[0])
+        speeds = np.stack([vel_a, vel_b], axis=1)
         return PlannedPath(
             self.period_s, k * self.period_s, P, R, speeds[:, 0] + speeds[:, 1], speeds, a, b >= 0, list(self.blends)
         )

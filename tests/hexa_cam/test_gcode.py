@@ -454,3 +454,21 @@ def test_load_task_reads_gcode_and_overrides_cutting_feeds():
     assert_allclose(task.feeds_mm_s, [45e3 / 60] * 11 + [60e3 / 60], rtol=1e-15)
     with pytest.raises(GcodeError):
         load_task(str(PROGRAMS / 'pocket.yaml').replace('.yaml', '.missing.nc'))
+
+
+def test_path_control_modes_are_carried_on_the_moves():
+    doc, _ = gcode_to_document('G20 G90\nG0 X0 Y0 Z0\nG1 X1 F10\nG64 P0.01 Q0.001\nX2\nG61\nY1\nG61.1\nX0\nG64\nY0\n')
+    assert [s.get('path_control') for s in doc['segments']] == [
+        None,  # before any path-control word
+        {'mode': 'blend', 'tolerance': 0.254, 'naive_tolerance': 0.0254},  # inch words, mm document
+        {'mode': 'exact_path'},
+        {'mode': 'exact_stop'},
+        {'mode': 'blend'},
+    ]
+    task = task_from_document(doc)
+    assert task.path_controls[2] == {'mode': 'exact_path'}
+
+
+def test_negative_g64_tolerance_is_an_error():
+    with pytest.raises(GcodeError, match=r'<string>:3:5: G64 P-0.1: the tolerance must not be negative'):
+        parse_gcode('G21 G90\nG0 X0 Y0 Z0\nG64 P-0.1\nG1 X1 F100\n')

@@ -556,3 +556,40 @@ def test_every_complete_example_in_the_format_documentation_loads():
     for k, block in enumerate(examples):
         task = task_from_yaml(block, f'task-format.md example {k}')
         assert task.duration_s > 0
+
+
+def test_path_control_is_kept_per_segment_and_round_trips():
+    doc = line_doc(units='inch')
+    doc['segments'][0]['path_control'] = {'mode': 'blend', 'tolerance': 0.01, 'naive_tolerance': 0.001}
+    doc['segments'].append({'line': {'to': [0, 50, 0]}, 'path_control': {'mode': 'exact_path'}})
+    doc['segments'].append({'line': {'to': [0, 0, 0]}})
+    task = task_from_document(doc)
+    assert task.path_controls == (
+        {'mode': 'blend', 'tolerance': 0.254, 'naive_tolerance': 0.0254},  # inch -> mm
+        {'mode': 'exact_path'},
+        None,
+    )
+    again = task_from_document(task.to_document())
+    assert again.path_controls == task.path_controls
+    # the task's own timing does not depend on it
+    plain = task_from_document(line_doc(units='inch', segments=[{'line': {'to': [100, 0, 0]}}, *doc['segments'][1:]]))
+    assert plain.duration_s == task.duration_s
+
+
+@pytest.mark.parametrize(
+    'control, expected',
+    [
+        ({'mode': 'G64'}, 'segments[0].path_control.mode: expected one of exact_path, exact_stop, blend'),
+        ({'mode': 'exact_stop', 'tolerance': 0.1}, 'tolerance goes with mode: blend (G64 P Q), not exact_stop'),
+        ({'mode': 'blend', 'tolerance': -1}, 'segments[0].path_control.tolerance'),
+        ({'tolerance': 1}, 'segments[0].path_control'),
+        ({'mode': 'blend', 'p': 1}, "unknown key 'p'"),
+    ],
+)
+def test_bad_path_control(control, expected):
+    doc = line_doc()
+    doc['segments'][0]['path_control'] = control
+    with pytest.raises(TaskError) as info:
+        task_from_document(doc, 'bad.yaml')
+    assert '\n' not in str(info.value)
+    assert expected in str(info.value), str(info.value)

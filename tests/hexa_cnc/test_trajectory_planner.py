@@ -186,3 +186,51 @@ def test_property_speed_within_feed_and_limits_and_ends_at_the_end(steps, contro
     assert np.linalg.norm(step[alone], axis=1).max(initial=0.0) <= feed * (1 + 1e-9) + 1e-9
     assert np.all(np.abs(step[alone]).max(axis=0, initial=0.0) <= np.array(vmax) * (1 + 1e-9) + 1e-9)
     assert path.speed_mm_s[~path.overlap].max() <= feed * (1 + 1e-9)
+
+
+def test_arc_speed_and_tangential_acceleration_by_hand():
+    # three quarters of a circle of r = 10 mm in XY (long enough to reach the cap) at F = 200 mm/s,
+    # 1000 mm/s^2 per axis: tcUpdateArcLimits gives v <= sqrt(sqrt(1 - 0.5^2) * 1000 * 10) = 93.06 mm/s,
+    # tangential acceleration 0.5 * 1000
+    doc = {
+        'start': [0, 0, 0],
+        'feed_m_min': 12,
+        'segments': [
+            {'line': {'to': [50, 0, 0]}, 'path_control': {'mode': 'exact_stop'}},
+            {'arc': {'center': [50, 10, 0], 'sweep_deg': 270}, 'path_control': {'mode': 'exact_stop'}},
+        ],
+    }
+    planner = TrajectoryPlanner(task_from_document(doc), T, PlannerLimits(max_acceleration_mm_s2=1000.0))
+    path = planner.plan()
+    on_arc = path.segment == 1
+    v_cap = math.sqrt(math.sqrt(0.75) * 1000.0 * 10.0)
+    assert planner.tcs[1].maxvel == pytest.approx(v_cap, rel=1e-12)
+    assert path.speed_mm_s[on_arc].max() == pytest.approx(v_cap, rel=1e-9)
+    assert np.abs(np.diff(path.speed_mm_s[on_arc])).max() <= 0.5 * 1000.0 * T * (1 + 1e-9)
+    # the planned points lie on the circle
+    r = np.linalg.norm(path.position_mm[on_arc] - [50, 10, 0], axis=1)
+    np.testing.assert_allclose(r, 10.0, atol=1e-9)
+    np.testing.assert_allclose(path.position_mm[-1], [40, 10, 0], atol=1e-9)
+
+
+def test_parabolic_blend_adds_the_two_speeds():
+    # LinuxCNC 2.9's parabolic blend (a G64 corner with a rotary move: no arc blend) runs both moves
+    # at once; the path speed is their sum (tpDoParabolicBlending), each move within its feed
+    doc = {
+        'start': [0, 0, 0],
+        'feed_m_min': 6,
+        'segments': [
+            {'line': {'to': [30, 0, 0]}, 'orientation': {'type': 'rotary', 'a_deg': [0, 2], 'b_deg': [0, 0]},
+             'path_control': {'mode': 'blend'}},
+            {'line': {'to': [30, 30, 0]}, 'orientation': {'type': 'rotary', 'a_deg': [2, 4], 'b_deg': [0, 0]}},
+        ],
+    }  # fmt: skip
+    path = TrajectoryPlanner(task_from_document(doc), T, PlannerLimits(max_acceleration_mm_s2=1000.0)).plan()
+    assert path.overlap.sum() > 10
+    both = path.overlap
+    np.testing.assert_allclose(path.speed_mm_s[both], path.segment_speeds_mm_s[both].sum(axis=1), rtol=1e-12)
+    assert np.all(path.segment_speeds_mm_s[both] > 0.0)
+    assert path.segment_speeds_mm_s.max() <= 100.0 * (1 + 1e-12)
+    # the corner is cut: the path never reaches (30, 0, 0) but ends at the program's end
+    assert np.linalg.norm(path.position_mm - [30, 0, 0], axis=1).min() > 0.01
+    np.testing.assert_allclose(path.position_mm[-1], [30, 30, 0], atol=1e-9)

@@ -543,7 +543,9 @@ class _Interpreter:
             for letter, name in (('P', 'tolerance'), ('Q', 'naive_tolerance')):
                 if key == 'G64' and letter in v:
                     if v[letter].value < 0:
-                        self.error(lineno, v[letter].column, f'G64 {letter} {v[letter].text} must not be negative')
+                        self.error(
+                            lineno, v[letter].column, f'G64 {v[letter].text}: the tolerance must not be negative'
+                        )
                     control[name] = v[letter].value * unit_mm
             self.path_control = control
         elif changed is None:

@@ -194,3 +194,17 @@ def run_cycles(Tc, target, a_t, v_t, vf, stops, parabolic, tangent, bv_this, max
             out[m, 0], out[m, 1], out[m, 2], out[m, 3] = prog[h], 0.0, vel[h], 0.0
         m += 1
     return seg_a[:m], out[:m, 0], seg_b[:m], out[:m, 1], out[:m, 2], out[:m, 3]
+
+
+def warm_up() -> dict[str, str]:
+    """Run run_cycles once on a one-segment program (the argument types a plan passes), so numba
+    compiles and caches it before a run needs it (for hexa_eval.kernel_warm_up); returns
+    hexa_plant.kernels.kernel_report of this module ('compiled' or 'cached')."""
+    from hexa_plant.kernels import kernel_report
+
+    one = np.ones(1)
+    yes, no = np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_)
+    run_cycles(0.001, one, one * 100.0, one * 10.0, one * 0.0, yes, no, no, one * 0.0, 10_000)
+    import sys
+
+    return kernel_report(sys.modules[__name__])

@@ -237,8 +237,8 @@ class TrajectoryPlanner:
 
     task: a hexa_cam Task (its geometry, orientations, feeds, rapid flags, path_controls); the task's
     own timing is not used. period_s: the trajectory period (EMCMOT TRAJ_PERIOD). limits: PlannerLimits.
-    default_path_control: the mode of segments the program gave none ({'mode': 'blend', 'tolerance': 0}
-    is LinuxCNC's G64 start-up mode); None takes it from the task's transition (stop: exact_stop,
+    default_path_control: the mode of segments the program gave none ({'mode': 'blend'} is G64 without
+    P); None takes it from the task's transition (stop, which stops at corners only: G61 exact path;
     blend: G64 without P).
     """
 
@@ -253,9 +253,9 @@ class TrajectoryPlanner:
             raise _fail('trajectory_period_s', f'must be finite and > 0 s, got {period_s!r}')
         self.limits = limits if limits is not None else PlannerLimits()
         self.task = task
-        if default_path_control is None:
+        if default_path_control is None:  # transition: stop stops at corners, not at tangent joints: G61
             default_path_control = (
-                {'mode': 'exact_stop'} if getattr(task, 'transition', 'stop') == 'stop' else {'mode': 'blend'}
+                {'mode': 'exact_path'} if getattr(task, 'transition', 'stop') == 'stop' else {'mode': 'blend'}
             )
         self.default_path_control = default_path_control
         self.blends = []
@@ -567,7 +567,6 @@ class TrajectoryPlanner:
         # tcConnectBlendArc (blendCheckConsume's consumption of a short previous line: not mimicked)
         prev.end = arc_start.copy()
         prev.target = prev.target - d_plan
-        prev.seg = paths.Line(prev.start, prev.end, prev.seg.feed_mm_s) if prev.s_offset == 0.0 else prev.seg
         _set_term_cond(prev, blend, TANGENT)
         tc.s_offset += d_plan
         tc.start = arc_end.copy()

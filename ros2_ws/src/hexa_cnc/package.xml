@@ -10,7 +10,9 @@
   <exec_depend>hexa_common</exec_depend>
   <exec_depend>hexa_ros</exec_depend>
   <exec_depend>hexa_plant</exec_depend>
+  <exec_depend>hexa_cam</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -124,3 +124,21 @@ def test_trajectory_period_must_be_a_multiple_of_the_servo_period():
         CartesianFollower(small_task(), MACHINE, 0.01, 0.001, trajectory_period_s=math.nan)
     with pytest.raises(FollowerError, match='block index'):
         CartesianFollower(small_task(), MACHINE, 0.01, 0.001).block(10**6)
+
+
+def test_a_gcode_square_under_g64_p_keeps_within_p_of_its_corners():
+    from hexa_cam import paths
+    from hexa_cam.gcode import parse_gcode
+
+    P = 0.05
+    program = 'G21 G90\nG0 X0 Y0 Z1000\nG64 P0.05\nG1 X40 F3000\nY40\nX0\nY0\nM2\n'
+    f = CartesianFollower(parse_gcode(program), MACHINE, 0.01, 0.001)
+    assert len(f.planner.blends) == 3  # the three inner corners, each an arc blend
+    corners = [(0, 0, 1000), (40, 0, 1000), (40, 40, 1000), (0, 40, 1000), (0, 0, 1000)]
+    sides = [paths.Line(a, b, 50.0) for a, b in zip(corners[:-1], corners[1:])]
+    off = np.min([s.distance(f.path.position_mm)[0] for s in sides], axis=0)
+    assert 0.0 < off.max() <= P
+    np.testing.assert_allclose(f.path.position_mm[-1], corners[-1], atol=1e-9)
+    t, pos, vel = f.last_setpoint()
+    assert t == f.trajectory()[0][-1]
+    np.testing.assert_array_equal(pos, f.trajectory()[1][-1])

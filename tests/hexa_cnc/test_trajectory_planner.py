@@ -234,3 +234,17 @@ def test_parabolic_blend_adds_the_two_speeds():
     # the corner is cut: the path never reaches (30, 0, 0) but ends at the program's end
     assert np.linalg.norm(path.position_mm - [30, 0, 0], axis=1).min() > 0.01
     np.testing.assert_allclose(path.position_mm[-1], [30, 30, 0], atol=1e-9)
+
+
+def test_the_last_segment_is_planned_unfinalized():
+    # LinuxCNC 2.9 never finalizes the program's last segment: the look-ahead assumes the worst case
+    # of tpCalculateOptimizationInitialVel, the triangle velocity sqrt(a L) of the last move (not the
+    # sqrt(2 a L) that would stop exactly at its end). A 1 mm last move at 1000 mm/s^2: 31.6 mm/s.
+    tk = task([(0, 0, 0), (100, 0, 0), (101, 0, 0)], 200.0, [{'mode': 'blend'}, None])
+    planner = TrajectoryPlanner(tk, T, PlannerLimits(max_acceleration_mm_s2=1000.0))
+    assert planner.tcs[0].term_cond == 'tangent'
+    assert planner.tcs[0].finalvel == pytest.approx(math.sqrt(1000.0 * 1.0), rel=1e-12)
+    path = planner.plan()
+    at = np.argmax(path.position_mm[:, 0] >= 100.0)
+    assert path.speed_mm_s[at - 1 : at + 1].max() == pytest.approx(math.sqrt(1000.0), abs=1000.0 * T)
+    np.testing.assert_allclose(path.position_mm[-1], [101, 0, 0], atol=1e-9)

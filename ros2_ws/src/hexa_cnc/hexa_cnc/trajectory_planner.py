@@ -140,6 +140,15 @@ def _straight_limit(direction, bounds) -> float:
     return 1.0 / t
 
 
+def _coordinate_axis(n):
+    """0, 1 or 2 when the unit vector n is along X, Y or Z (a G17/G18/G19 arc), else None."""
+    if n is None:
+        return None
+    n = np.abs(np.asarray(n, dtype=float))
+    i = int(np.argmax(n))
+    return i if n[i] > 1.0 - 1e-12 else None
+
+
 def _rotation_angle(R0, R1) -> float:
     D = R0.T @ R1
     s = 0.5 * math.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2 + (D[1, 0] - D[0, 1]) ** 2)
@@ -264,8 +273,9 @@ class TrajectoryPlanner:
         for item in self._merged_items():
             self._add(item)
         if self.tcs:
-            self.tcs[-1].term_cond = STOP  # the program end: the queue runs dry, the planner stops
-            self._finalize(self.tcs[-1])
+            # the program end: the queue runs dry and the planner stops; the last segment is never
+            # finalized (tcFinalizeLength runs on a segment when the next one is added)
+            self.tcs[-1].term_cond = STOP
         self._optimize()
 
     # ------------------------------------------------------------------ the queue (tpAddLine / tpAddCircle)
@@ -332,9 +342,16 @@ class TrajectoryPlanner:
             vmax, amax = _straight_limit(d, vb), _straight_limit(d, ab)
             motion, radius = 'linear', math.inf
         else:
-            # the plane of the arc (or of the curve's start) sets the in-plane limit; a helix's
-            # axial component is limited by the axes along its axis (simplified emccanon ARC_FEED)
+            motion = 'circular'
             n = getattr(seg, 'normal', None)
+            axis = _coordinate_axis(n)
+            radius = getattr(seg, 'radius_mm', None)
+            if axis is not None and radius is not None:
+                vmax, amax = self._arc_feed_limits(seg, axis, radius, angle)
+                return vmax, amax, motion, radius, rotary
+            # a plane not normal to X, Y or Z (a fillet, a spiral, a spline: no G2/G3 of LinuxCNC's):
+            # the inscribed limit of the plane (calculateInscribedDiameter), a helix's axial part
+            # limited by the axes along its axis
             if n is None:
                 n = _unit(np.cross(seg.velocity(0.0), seg.acceleration(0.0)))
                 if not _norm(n) > 0.5:
@@ -346,16 +363,39 @@ class TrajectoryPlanner:
             va, aa = _straight_limit(n, vb), _straight_limit(n, ab)
             vmax = min(vp / cos_g if cos_g > 0.0 else math.inf, va / sin_g if sin_g > 0.0 else math.inf)
             amax = min(ap / cos_g if cos_g > 0.0 else math.inf, aa / sin_g if sin_g > 0.0 else math.inf)
-            motion = 'circular'
-            radius = getattr(seg, 'radius_mm', None)
             if radius is None:  # spiral / spline: the smallest radius of curvature (sampled)
                 k = np.asarray(seg.curvature(np.linspace(0.0, seg.duration_s, 257)))
                 radius = 1.0 / float(np.max(k)) if np.max(k) > 0.0 else math.inf
+            vmax = min(vmax, math.sqrt(BLEND_ACC_RATIO_NORMAL * min(ap, aa) * radius))
         if rotary:  # emccanon: the rotary axes' time enters tmax (one angular axis: the rotation angle)
             t_v = max(L / vmax, angle / lim.max_angular_velocity_rad_s)
             t_a = max(L / amax, angle / lim.max_angular_acceleration_rad_s2)
             vmax, amax = L / t_v, L / t_a
         return vmax, amax, motion, radius, rotary
+
+    def _arc_feed_limits(self, seg, axis, radius, angle):
+        """emccanon.cc ``ARC_FEED`` (2.9): the arc's maximum velocity and acceleration.
+
+        The in-plane axes' smallest limits, the centripetal cap sqrt(sqrt(3)/2 a r), the straight
+        (chord) displacement's axis times (``getStraightVelocity`` / ``getStraightAcceleration``,
+        which carry the helical axis and the rotary one), the slower of the two times."""
+        lim = self.limits
+        vb, ab = lim.max_velocity_mm_s, lim.max_acceleration_mm_s2
+        a1, a2 = (axis + 1) % 3, (axis + 2) % 3
+        v_max_axes = min(vb[a1], vb[a2])
+        a_max_axes = min(ab[a1], ab[a2])
+        v_max_planar = min(math.sqrt(a_max_axes * math.sqrt(3.0) / 2.0 * radius), v_max_axes)
+        chord = np.abs(seg.end_mm - seg.start_mm)
+        t_motion = max(chord[i] / vb[i] for i in range(3))
+        tt_motion = max(chord[i] / ab[i] for i in range(3))
+        if angle > ROTARY_EPSILON_RAD:
+            t_motion = max(t_motion, angle / lim.max_angular_velocity_rad_s)
+            tt_motion = max(tt_motion, angle / lim.max_angular_acceleration_rad_s2)
+        spiral_length = radius * abs(seg.sweep_rad)
+        total_length = math.hypot(spiral_length, getattr(seg, 'rise_mm', 0.0))
+        v_max = total_length / max(t_motion, spiral_length / v_max_planar)
+        a_max = total_length / max(tt_motion, spiral_length / a_max_axes)
+        return v_max, a_max
 
     def _add(self, item):
         seg, ori, feed, rapid, control, index = item
@@ -581,6 +621,14 @@ class TrajectoryPlanner:
         for i in range(len(self.tcs) - 1, 0, -1):
             tc, prev = self.tcs[i], self.tcs[i - 1]
             if prev.term_cond != TANGENT:
+                continue
+            if not tc.finalized:
+                # the last segment: the worst case of tpCalculateOptimizationInitialVel (its
+                # triangle velocity over its whole length), capped by the kink velocity
+                triangle = min(math.sqrt(_tangential_max_accel(tc) * tc.target), self._max_target_vel(tc))
+                prev.finalvel = min(prev.maxvel, triangle)
+                if prev.kink_vel >= 0.0:
+                    prev.finalvel = min(prev.finalvel, prev.kink_vel)
                 continue
             vs_back = math.sqrt(tc.finalvel**2 + 2.0 * _tangential_max_accel(tc) * tc.target)
             vf_limit = min(tc.maxvel, prev.maxvel)

@@ -248,3 +248,17 @@ def test_the_last_segment_is_planned_unfinalized():
     at = np.argmax(path.position_mm[:, 0] >= 100.0)
     assert path.speed_mm_s[at - 1 : at + 1].max() == pytest.approx(math.sqrt(1000.0), abs=1000.0 * T)
     np.testing.assert_allclose(path.position_mm[-1], [101, 0, 0], atol=1e-9)
+
+
+def test_a_rapid_runs_at_the_axis_limits_not_at_the_rapid_feed():
+    doc = {
+        'start': [0, 0, 0],
+        'feed_m_min': 6,
+        'rapid_m_min': 6,
+        'segments': [{'line': {'to': [0, 0, 200]}, 'rapid': True}, {'line': {'to': [10, 0, 200]}}],
+    }
+    planner = TrajectoryPlanner(task_from_document(doc), T, PlannerLimits(max_velocity_mm_s=(500.0, 500.0, 250.0)))
+    assert planner.tcs[0].reqvel == 250.0 and planner.tcs[0].term_cond == 'stop'  # no blend rapid -> feed
+    path = planner.plan()
+    assert path.speed_mm_s[path.segment == 0].max() == pytest.approx(250.0, rel=1e-12)
+    assert path.speed_mm_s[path.segment == 1].max() <= 100.0 * (1 + 1e-12)

@@ -400,6 +400,8 @@ class TrajectoryPlanner:
     def _add(self, item):
         seg, ori, feed, rapid, control, index = item
         vmax, amax, motion, radius, rotary = self._limits_of(seg, ori)
+        if rapid and seg.kind == 'line':  # emccanon STRAIGHT_TRAVERSE: a G0 requests its maximum velocity
+            feed = vmax
         tc = _TC(
             seg=seg, ori=ori, source=index, motion=motion, rapid=rapid, rotary=rotary,
             target=seg.length_mm, nominal_length=seg.length_mm, reqvel=feed, maxvel=vmax, maxaccel=amax,

@@ -305,10 +305,12 @@ class TrajectoryPlanner:
         return [tuple(x[:6]) for x in out]
 
     def _mergeable(self, prev, item, q):
+        """Whether line ``item`` joins the run of feed lines ``prev``: every point of the run within q
+        of the straight line from its first start to this end, in order along it."""
         seg, ori, feed, rapid, control, _ = item
         if seg.kind != 'line' or prev[0].kind != 'line' or prev[6] is None:
             return False
-        if rapid != prev[3] or feed != prev[2] or self._rotary(seg, ori) or self._rotary(prev[0], prev[1]):
+        if rapid or prev[3] or feed != prev[2] or self._rotary(seg, ori) or self._rotary(prev[0], prev[1]):
             return False
         if float(prev[4].get('naive_tolerance', 0.0) or 0.0) <= 0.0:
             return False

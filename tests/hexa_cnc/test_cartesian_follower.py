@@ -122,6 +122,16 @@ def test_trajectory_period_must_be_a_multiple_of_the_servo_period():
         CartesianFollower(small_task(), MACHINE, 0.01, 0.001, trajectory_period_s=0.0015)
     with pytest.raises(FollowerError, match='trajectory_period_s: must be finite'):
         CartesianFollower(small_task(), MACHINE, 0.01, 0.001, trajectory_period_s=math.nan)
+    with pytest.raises(FollowerError, match='max_velocity_mm_s: expected a number or 3 numbers'):
+        CartesianFollower(small_task(), MACHINE, 0.01, 0.001, max_velocity_mm_s='fast')
+    with pytest.raises(FollowerError, match='max_acceleration_mm_s2: expected 3 finite values > 0'):
+        CartesianFollower(small_task(), MACHINE, 0.01, 0.001, max_acceleration_mm_s2=[1.0, -1.0, 1.0])
+    with pytest.raises(FollowerError, match='arc_blend_enable: expected true or false'):
+        CartesianFollower(small_task(), MACHINE, 0.01, 0.001, arc_blend_enable='yes')
+    with pytest.raises(FollowerError, match='max_angular_velocity_deg_s: expected a number'):
+        CartesianFollower(small_task(), MACHINE, 0.01, 0.001, max_angular_velocity_deg_s=None)
+    with pytest.raises(FollowerError, match='default_path_control: expected'):
+        CartesianFollower(small_task(), MACHINE, 0.01, 0.001, default_path_control={'mode': 'G64'})
     with pytest.raises(FollowerError, match='block index'):
         CartesianFollower(small_task(), MACHINE, 0.01, 0.001).block(10**6)
 

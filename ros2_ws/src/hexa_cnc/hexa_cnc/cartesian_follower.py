@@ -22,7 +22,7 @@ import numpy as np
 from hexa_cnc.cubic import CubicInterpolator
 from hexa_cnc.exceptions import FollowerError
 from hexa_cnc.follower import samples_per_interval
-from hexa_cnc.trajectory_planner import PlannerLimits, TrajectoryPlanner
+from hexa_cnc.trajectory_planner import PlannerLimits, TrajectoryPlanner, check_number
 from hexa_common.timegrid import tick_time_s
 
 __all__ = ['CartesianFollower', 'cartesian_source', 'default_limits']
@@ -38,6 +38,12 @@ DEFAULT_MAX_ACCELERATION_MM_S2 = 10000.0
 
 def _fail(field: str, what: str) -> FollowerError:
     return FollowerError(f'{__name__}: {field}: {what}')
+
+
+def _flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise _fail(name, f'expected true or false, got {value!r}')
+    return bool(value)
 
 
 def default_limits(machine) -> dict:
@@ -102,12 +108,24 @@ class CartesianFollower:
                 defaults['max_acceleration_mm_s2'] if max_acceleration_mm_s2 is None else max_acceleration_mm_s2
             ),
             max_linear_velocity_mm_s=max_linear_velocity_mm_s,
-            max_angular_velocity_rad_s=math.radians(float(max_angular_velocity_deg_s)),
-            max_angular_acceleration_rad_s2=math.radians(float(max_angular_acceleration_deg_s2)),
-            arc_blend_enable=bool(arc_blend_enable),
-            arc_blend_gap_cycles=float(arc_blend_gap_cycles),
-            arc_blend_tangent_kink_ratio=float(arc_blend_tangent_kink_ratio),
+            max_angular_velocity_rad_s=math.radians(
+                check_number('max_angular_velocity_deg_s', max_angular_velocity_deg_s)
+            ),
+            max_angular_acceleration_rad_s2=math.radians(
+                check_number('max_angular_acceleration_deg_s2', max_angular_acceleration_deg_s2)
+            ),
+            arc_blend_enable=_flag('arc_blend_enable', arc_blend_enable),
+            arc_blend_gap_cycles=arc_blend_gap_cycles,
+            arc_blend_tangent_kink_ratio=arc_blend_tangent_kink_ratio,
         )
+        if default_path_control is not None and (
+            not isinstance(default_path_control, dict)
+            or default_path_control.get('mode') not in ('exact_path', 'exact_stop', 'blend')
+        ):
+            raise _fail(
+                'default_path_control',
+                f'expected {{mode: exact_path | exact_stop | blend, ...}}, got {default_path_control!r}',
+            )
         self.machine = machine
         self.planner = TrajectoryPlanner(task, T_traj, limits, default_path_control=default_path_control)
         self.path = self.planner.plan()

@@ -70,6 +70,19 @@ def _fail(field: str, what: str) -> FollowerError:
     return FollowerError(f'{__name__}: {field}: {what}')
 
 
+def check_number(name: str, value) -> float:
+    """A parameter as a float (not a bool, not NaN); FollowerError naming it otherwise."""
+    if isinstance(value, (bool, np.bool_)):
+        raise _fail(name, f'expected a number, got {value!r}')
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise _fail(name, f'expected a number, got {value!r}') from None
+    if math.isnan(x):
+        raise _fail(name, 'expected a number, got nan')
+    return x
+
+
 @dataclass(frozen=True)
 class PlannerLimits:
     """The [TRAJ]/[AXIS_*] settings of the mimic (mm, s, rad).
@@ -93,16 +106,27 @@ class PlannerLimits:
 
     def __post_init__(self):
         for name in ('max_velocity_mm_s', 'max_acceleration_mm_s2'):
-            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (3,))
+            value = getattr(self, name)
+            try:
+                v = np.broadcast_to(np.asarray(value, dtype=float), (3,))
+            except (TypeError, ValueError):
+                raise _fail(name, f'expected a number or 3 numbers (X Y Z), got {value!r}') from None
             if not np.all(np.isfinite(v)) or np.any(v <= 0.0):
                 raise _fail(name, f'expected 3 finite values > 0, got {v.tolist()}')
             object.__setattr__(self, name, tuple(float(x) for x in v))
-        for name in ('max_linear_velocity_mm_s', 'max_angular_velocity_rad_s', 'max_angular_acceleration_rad_s2'):
-            x = float(getattr(self, name))
+        for name in (
+            'max_linear_velocity_mm_s',
+            'max_angular_velocity_rad_s',
+            'max_angular_acceleration_rad_s2',
+            'arc_blend_gap_cycles',
+            'arc_blend_tangent_kink_ratio',
+            'max_feed_scale',
+        ):
+            x = check_number(name, getattr(self, name))
             if not x > 0.0:
                 raise _fail(name, f'must be > 0, got {x!r}')
             object.__setattr__(self, name, x)
-        ratio = float(self.arc_blend_tangent_kink_ratio)
+        ratio = self.arc_blend_tangent_kink_ratio
         object.__setattr__(
             self, 'arc_blend_tangent_kink_ratio', min(max(ratio, 0.001), 0.7071)
         )  # tpGetTangentKinkRatio

@@ -11,7 +11,7 @@ PKG_FILES := $(foreach p,$(PKGS),$(WS)/src/$(p)/setup.py $(WS)/src/$(p)/setup.cf
 # builds them with the workspace (--base-paths), as a ROS user builds packages kept outside src.
 EXAMPLES := my_servo
 EXAMPLE_FILES := $(foreach p,$(EXAMPLES),examples/$(p)/setup.py examples/$(p)/setup.cfg examples/$(p)/package.xml)
-KERNELS := $(foreach f,hexa_plant/hexa_plant/kernels.py hexa_plant/hexa_plant/check_kernels.py hexa_plant/hexa_plant/kernel_warm_up.py hexa_eval/hexa_eval/polyline_kernel.py hexa_eval/hexa_eval/kernel_warm_up.py,$(WS)/src/$(f))
+KERNELS := $(foreach f,hexa_plant/hexa_plant/kernels.py hexa_plant/hexa_plant/check_kernels.py hexa_plant/hexa_plant/kernel_warm_up.py hexa_eval/hexa_eval/polyline_kernel.py hexa_eval/hexa_eval/kernel_warm_up.py hexa_cnc/hexa_cnc/tp_kernels.py,$(WS)/src/$(f))
 # Never leave loopback (see README, "Networking").
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 

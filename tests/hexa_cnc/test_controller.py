@@ -228,3 +228,43 @@ def test_any_profile_document_loads_or_is_refused_in_one_line(doc):
         profile_from_text(yaml.safe_dump(doc), 'h.yaml')
     except ControllerError as exc:
         assert str(exc).startswith('h.yaml') and '\n' not in str(exc)
+
+
+SHORT_LINE = str(__import__('pathlib').Path(__file__).parents[1] / 'ros' / 'short_line.yaml')
+
+
+@pytest.mark.parametrize('name', ['paper', 'linuxcnc', 'jtc'])
+def test_every_builtin_profile_runs_the_paper_line_to_its_end(name):
+    assert name in builtin_profiles()
+    result = simulate(SimConfig(task=SHORT_LINE, controller=name), keep_ticks=False)
+    assert result.abort is None and result.controller['name'] == name
+    s = result.summary
+    assert 0.0 < s.finish_um < 100.0 and 0.0 < s.dev_max_um < 200.0  # µm: a real surface, no blow-up
+    if name == 'linuxcnc':
+        # LinuxCNC plans its own trapezoid: 20 mm at a = 10 m/s² never reaches 500 mm/s, a triangle of
+        # 2 sqrt(L/a) = 89.4 ms; cubic.c lags one trajectory period and the run ends on a T_p block.
+        assert 0.0894 <= result.simulated_s <= 0.0894 + 0.001 + 0.010 + 1e-9
+    else:  # the CAM's table: the task's own timing, to its last block
+        from hexa_cam.task import load_task
+
+        assert result.simulated_s == pytest.approx(load_task(SHORT_LINE).duration_s, abs=0.010)
+
+
+def test_linuxcnc_aborts_with_a_following_error_on_an_axis_too_slow_to_follow():
+    from hexa_plant.actuator import AxisLimits
+
+    # The legs of the paper line need ~200-500 mm/s; a drive limited to 100 mm/s falls behind until
+    # the error passes LinuxCNC's limit (MIN_FERROR 0.5 mm at rest up to FERROR 1 mm at speed).
+    slow = AxisLimits(v_max_mm_s=100.0)
+    result = simulate(SimConfig(task='paper-line', controller='linuxcnc', axis=slow))
+    a = result.abort
+    assert a is not None and a['code'] == 'following_error'
+    assert a['message'] == f'joint {a["axis"]} following error'
+    assert 0.5 <= a['limit_mm'] <= 1.0 and a['value_mm'] > a['limit_mm']
+    # it tripped when the error first passed the limit, not earlier: the tick before was within it
+    ticks = result.ticks
+    assert len(ticks.t_s) == a['tick'] > 10
+    lag = np.abs(ticks.setpoint_mm - ticks.measured_mm)[:, a['axis']]
+    assert lag[-1] <= 1.0 + 1e-9
+    fast = simulate(SimConfig(task='paper-line', controller='linuxcnc'), keep_ticks=False)
+    assert fast.abort is None  # the default drive follows

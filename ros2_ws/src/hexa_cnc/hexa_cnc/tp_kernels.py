@@ -17,6 +17,7 @@ its progress, the blending next segment (-1: none), its progress, and both speed
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numba import njit
@@ -205,6 +206,4 @@ def warm_up() -> dict[str, str]:
     one = np.ones(1)
     yes, no = np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_)
     run_cycles(0.001, one, one * 100.0, one * 10.0, one * 0.0, yes, no, no, one * 0.0, 10_000)
-    import sys
-
     return kernel_report(sys.modules[__name__])

@@ -3,7 +3,8 @@
 hexa_plant's kernels through hexa_plant.kernel_warm_up, the §4.6 polyline search through
 hexa_eval.metrics.polyline_deviation (apart from hexa_eval.polyline_kernel, which metrics imports:
 there it would close an import circle), and the limit checker's pass (hexa_plant.check_kernels)
-through hexa_cam.check on the paper line.
+through hexa_cam.check on the paper line, and the LinuxCNC planner's period loop
+(hexa_cnc.tp_kernels, the linuxcnc controller profile).
 """
 
 from __future__ import annotations
@@ -40,4 +41,6 @@ def warm_up_check() -> dict[str, str]:
 
 def warm_up() -> dict[str, str]:
     """Every kernel of a run or a check, compiled or loaded: {kernel name: 'compiled' | 'cached'}."""
-    return {**kernel_warm_up.warm_up(), **warm_up_polyline(), **warm_up_check()}
+    from hexa_cnc import tp_kernels
+
+    return {**kernel_warm_up.warm_up(), **warm_up_polyline(), **warm_up_check(), **tp_kernels.warm_up()}

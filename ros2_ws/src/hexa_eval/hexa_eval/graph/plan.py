@@ -288,7 +288,10 @@ def node_plan(
     # The evaluator measures against the nominal task and never uses the CAM's tables.
     specs.append(
         NodeSpec(
-            'evaluator', 'hexa_eval', 'evaluator', {**no_clock, **flatten_config(c.replace(controller_machine=None, controller=controller))}
+            'evaluator',
+            'hexa_eval',
+            'evaluator',
+            {**no_clock, **flatten_config(c.replace(controller_machine=None, controller=controller))},
         )
     )
     if bag_dir is not None:

@@ -61,7 +61,12 @@ def profiles(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize(
     'profile, derivatives, name',
-    [('pid.yaml', 'analytic', 'my-pid'), ('jtc', 'positions_only', 'jtc'), ('jtc', 'analytic', 'jtc')],
+    [
+        ('pid.yaml', 'analytic', 'my-pid'),
+        ('jtc', 'positions_only', 'jtc'),
+        ('jtc', 'analytic', 'jtc'),
+        ('linuxcnc', 'analytic', 'linuxcnc'),  # its own planner in the follower node, on the believed machine
+    ],
 )
 def test_a_profile_through_the_graph_gives_the_bits_of_hexa_sim(
     short_config, profiles, tmp_path, profile, derivatives, name

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from hexa_cnc.controller import servo_law, setpoint_source
+from hexa_cnc.controller import load_profile, servo_law, setpoint_source
 from hexa_common.limits import GAIN_LIMITS, SIM_LIMITS
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros.params import ParamSpec
@@ -30,6 +30,12 @@ PARAMS = FollowerNode.PARAMS + [
         'setpoint_resolution_mm', ERROR_LIMITS['setpoint_resolution_mm'], 1e-4, 'set-point digitization [mm] (0: off)'
     ),
     ParamSpec.of('controller', SIM_LIMITS['controller'], 'paper', 'controller profile (built-in or YAML file)'),
+    # a Cartesian planner (setpoints: cartesian_planner) plans the task itself, on the believed machine
+    ParamSpec.of('task', SIM_LIMITS['task'], 'paper-line', 'built-in task name or task/G-code file path'),
+    ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'the machine the CNC believes (built-in or YAML)'),
+    ParamSpec.of(
+        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
+    ),
     # the servo law's: accelerations go into the blocks when the law uses them (FF2)
     ParamSpec.of('servo', SIM_LIMITS['servo'], 'ideal', 'servo law of the paper profile'),
     ParamSpec.of('kp_1_s', GAIN_LIMITS['kp_1_s'], 300.0, 'PID proportional gain [1/s]'),
@@ -45,11 +51,23 @@ class Follower(FollowerNode):
     def setup(self) -> None:
         p = self.params
         gains = {k: p[k] for k in ('kp_1_s', 'ki_1_s2', 'kd', 'kff')}
-        law = servo_law(p['controller'], n_axes=1, T_s_s=p['T_s_s'], servo=p['servo'], gains=gains)
+        self.profile = load_profile(p['controller'])
+        law = servo_law(self.profile, n_axes=1, T_s_s=p['T_s_s'], servo=p['servo'], gains=gains)
         self.SEND_ACCELERATIONS = law.uses_acceleration
 
     def make_source(self, table: Table):
         p = self.params
+        if self.profile.setpoints == 'cartesian_planner':  # LinuxCNC's way: the CNC plans the task itself
+            from hexa_cam.task import load_task
+            from hexa_plant.config import load_machine
+
+            return setpoint_source(
+                self.profile,
+                task=load_task(p['task'], feed_m_min=p['feed_m_min'] or None),
+                machine=load_machine(p['machine']),
+                T_p_s=p['T_p_s'],
+                T_s_s=p['T_s_s'],
+            )
 
         def rate(values):  # a rate the CAM did not send comes as an empty array
             return None if values is None or values.size == 0 else values

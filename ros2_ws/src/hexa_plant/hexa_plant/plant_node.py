@@ -8,9 +8,9 @@ and publishes, stamped k, /hexa/joint_states (encoder readings, the servos' feed
 'block', the default: one stacked Newton call per block, the same bits as one per tick at a
 tenth of the cost) or every tick (fkp_batch 'tick'). Only then does /clock advance to k+1.
 Before tick 0 it publishes the axes' start lengths stamped k = -1. Six empty commands end
-the run: /hexa/status 'done'. Fewer than six end it too, at the tick before: a servo whose
-controller aborted the run (hexa_ros.sdk, /hexa/abort) answers its tick with the end marker;
-'done' then names it (ended_by). While waiting it republishes /clock and, after watchdog_s
+the run: /hexa/status 'done'. An abort marker ends it too, at the tick before: a servo whose
+controller aborted the run (hexa_ros.sdk, /hexa/abort) answers its tick with it; 'done' then
+names it (ended_by). While waiting it republishes /clock and, after watchdog_s
 without progress, reports 'stalled' naming the servos whose commands are missing.
 
 Realtime (wall clock): when every reader has matched it announces t0 (a wall time a little
@@ -90,6 +90,7 @@ BRIDGE_MM = JUMP_MM / 4
 # Realtime: how long the FKP thread may work through its backlog after the last tick without a batch out.
 FKP_BACKLOG_LIMIT_S = 60.0
 END = 'end'
+ABORTED = 'aborted'  # an axis' end marker when its controller aborted the run
 FKP_BATCHES = ('block', 'tick')
 
 
@@ -292,8 +293,11 @@ class PlantNode(Node):
         reader = wire.JointStateReader()
 
         def on_command(data: bytes) -> None:
-            stamp, _, position, velocity, _ = reader.read(data)
-            value = END if not position else (position[0], velocity[0] if velocity else 0.0)
+            stamp, names, position, velocity, _ = reader.read(data)
+            if not position:  # the end of the path, or of the run by the controller's abort
+                value = ABORTED if tuple(names) == (topics.ABORT_MARKER,) else END
+            else:
+                value = (position[0], velocity[0] if velocity else 0.0)
             k = self.grid.tick(stamp)
             if self.realtime:
                 self.latest[i] = (k, value)
@@ -386,10 +390,12 @@ class PlantNode(Node):
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
         values = [cmds[i] for i in topics.AXES]
-        if END in values:
-            # before the table's end, or not all six: a controller's abort, the run ends here
-            if values.count(END) != len(values) or (self.n_table_ticks is not None and k < self.n_table_ticks):
-                self.ended_by = [f'servo_{i}' for i, v in cmds.items() if v is END]
+        if END in values or ABORTED in values:
+            if ABORTED in values:  # a controller's abort: the run ends here
+                self.ended_by = [f'servo_{i}' for i, v in cmds.items() if v is ABORTED]
+            elif values.count(END) != len(values):
+                early = [f'servo_{i}' for i, v in cmds.items() if v is END]
+                raise RuntimeError(f'tick {k}: {", ".join(early)} ended the path before the others')
             self._finish()
             self.loop.last_tick = k - 1
             return
@@ -421,12 +427,12 @@ class PlantNode(Node):
         pos, vel, command_ticks = np.empty(6), np.empty(6), []
         for i in topics.AXES:
             got = self.latest[i]
-            command_ticks.append(0 if got is None or got[1] is END else got[0])
+            command_ticks.append(0 if got is None or got[1] in (END, ABORTED) else got[0])
             # an axis that has not answered yet, or ended, holds the table's start / its last command
             value = None if got is None else got[1]
             if got is None or got[0] != k:
                 self.late[i] += 1  # this axis' command for k is not in: a missed cycle
-            if value is None or value is END:
+            if value is None or value in (END, ABORTED):
                 value = self._held.get(i, (self._initial_lengths[i - 1], 0.0))
             self._held[i] = value
             pos[i - 1], vel[i - 1] = value

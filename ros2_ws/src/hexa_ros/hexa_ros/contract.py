@@ -73,7 +73,8 @@ STREAMS = (
         ('plant',),
         'CONTROL',
         'per T_s',
-        'leg_i position mm, velocity mm/s, stamp tick k; empty position = end',
+        'leg_i position mm, velocity mm/s, stamp tick k; empty position = end (named abort instead of leg_i: '
+        'the controller aborted the run at tick k)',
     ),
     Stream(
         topics.ABORT,

@@ -130,7 +130,8 @@ class AxisNode(Node):
 
     A command() or finish() that raises hexa_common.exceptions.ControllerAbort (a following error,
     a tolerance) ends the run as a result: the abort goes out on /hexa/abort with its tick and
-    time, and the tick is answered with the end marker (the plant ends the run at the tick before).
+    time, and the tick is answered with the abort marker (an end marker naming the joint 'abort':
+    the plant ends the run at the tick before).
 
     Realtime (wall clock): t0 comes from the plant's /hexa/status; each timer call commands the
     current tick (now - t0) // T_s from the latest measurement and the block covering it. A tick
@@ -230,11 +231,13 @@ class AxisNode(Node):
 
     def _end(self, k: int, measured: float | None) -> None:
         self.ended = True
+        names = self.names
         try:
             self.finish(k, measured)
         except ControllerAbort as abort:
             self._publish_abort(k, abort)
-        self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
+            names = [topics.ABORT_MARKER]
+        self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), names, ()))
 
     def _command(self, k: int, block, u: int, measured: float) -> None:
         pos, vel, acc = block
@@ -246,7 +249,7 @@ class AxisNode(Node):
             if not self.realtime:
                 self.loop.last_tick = k
             self._publish_abort(k, abort)
-            self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), self.names, ()))
+            self._pub.publish(wire.joint_state(self.grid.stamp_ns(k), [topics.ABORT_MARKER], ()))
             return
         self._pub.publish(self._writer.write(self.grid.stamp_ns(k), command))
 

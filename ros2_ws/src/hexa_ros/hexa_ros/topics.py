@@ -24,6 +24,9 @@ STATUS = '/hexa/status'  # std_msgs/String JSON {state, tick, ...} (plant)
 CONFIG = '/hexa/config'  # std_msgs/String JSON SimConfig (evaluator; for hexa analyze)
 SUMMARY = '/hexa/summary'  # std_msgs/String JSON run summary (evaluator, at the end)
 ABORT = '/hexa/abort'  # std_msgs/String JSON: a controller's abort of the run (an axis node)
+#: The one joint name of an axis command that ends the run because its controller aborted it (no
+#: position; the plain end marker names the axis' leg).
+ABORT_MARKER = 'abort'
 RECORDER_STATUS = '/hexa/recorder_status'  # std_msgs/String JSON (recorder)
 CLOCK = '/clock'  # rosgraph_msgs/Clock (plant, lock-step)
 

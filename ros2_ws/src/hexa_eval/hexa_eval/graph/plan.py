@@ -194,11 +194,8 @@ def node_plan(
     from hexa_cnc.controller import command_interface, load_profile, servo_law
 
     profile = load_profile(c.controller)
-    if profile.setpoints != 'cam_table':
-        raise GraphError(
-            f'--controller {c.controller}: the node graph runs profiles whose set-points are the CAM table '
-            f'(setpoints: cam_table; this one: {profile.setpoints}); hexa sim and hexa compare run every profile'
-        )
+    if profile.setpoints == 'external':
+        raise GraphError(f'--controller {c.controller}: external set-points have no node of hexa to run them yet')
     controller = str(Path(c.controller).resolve()) if Path(c.controller).suffix in ('.yaml', '.yml') else c.controller
     gains = dataclasses.asdict(c.gains)
     law = servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains)
@@ -243,6 +240,10 @@ def node_plan(
                 'controller': controller,
                 'servo': c.servo,
                 **{k: float(v) for k, v in gains.items()},
+                # a Cartesian planner's input: the task, on the machine the CNC believes
+                'task': c.task,
+                'machine': c.controller_machine or c.machine,
+                'feed_m_min': float(c.feed_m_min or 0.0),
             },
         ),
     ]

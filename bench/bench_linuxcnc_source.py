@@ -5,11 +5,9 @@ hexa_cnc.cartesian_follower.CartesianFollower (LinuxCNC's planner every 1 ms tra
 IK of the believed machine, cubic.c to the servo ticks) and of hexa_cnc.follower.PathFollower over
 the CAM's set-point table prepared as hexa_eval.runner.prepare does (setpoint_table at T_p, the
 run's default order 3), for the same task (`paper-line`, 30 m/min), machine (`paper`), T_p = 10 ms,
-T_s = 1 ms. Median of --repeat runs after a warm-up (numba's kernels loaded). The issue's target is
-a `linuxcnc` run at most 3x slower than `paper` in `hexa sim`; this measures the source alone (the
-part that differs) and the paper run in process (hexa_eval.runner.simulate, warm), and estimates the
-linuxcnc run as that run with its source swapped (run - paper source + linuxcnc source): the
-profile is not wired into the runner on this branch.
+T_s = 1 ms. Median of --repeat runs after a warm-up (numba's kernels loaded). This measures the
+source alone (the part that differs between the profiles); bench_controllers.py times whole runs
+of each profile (the issue's target: a `linuxcnc` run at most 3x slower than `paper`).
 """
 
 import argparse
@@ -57,12 +55,8 @@ def main():
     def linuxcnc():
         return CartesianFollower(task, machine, T_p, T_s, trajectory_period_s=0.001).trajectory()
 
-    from hexa_eval.runner import simulate
-
     t_paper = _time(paper, args.repeat)
     t_linuxcnc = _time(linuxcnc, args.repeat)
-    t_run = _time(lambda: simulate(SimConfig(task=args.task, machine='paper', feed_m_min=args.feed_m_min)), args.repeat)
-    t_run_linuxcnc = t_run - t_paper + t_linuxcnc
     f = CartesianFollower(task, machine, T_p, T_s, trajectory_period_s=0.001)
     print(
         json.dumps(
@@ -80,10 +74,6 @@ def main():
                 'paper_s': round(t_paper, 4),
                 'linuxcnc_s': round(t_linuxcnc, 4),
                 'ratio': round(t_linuxcnc / t_paper, 2),
-                'paper_run_s': round(t_run, 4),
-                'linuxcnc_run_estimate_s': round(t_run_linuxcnc, 4),
-                'run_ratio_estimate': round(t_run_linuxcnc / t_run, 2),
-                'target_ratio_max': 3.0,
             },
             indent=2,
         )

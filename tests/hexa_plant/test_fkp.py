@@ -25,7 +25,7 @@ from hexa_plant.fkp import (
     NewtonSolver,
     Pose,
     exact_fkp,
-    get_solver,
+    make_fkp_solver,
     newton_fkp,
     pose_distance,
     rotation_angle,
@@ -324,7 +324,7 @@ def test_exact_msolve_missing_is_reported(paper, tmp_path):
 
 def test_newton_solver_tracks_after_an_exact_start(paper, exact_cases):
     p, R, lengths, poses = exact_cases[0]
-    solver = get_solver('newton')
+    solver = make_fkp_solver('newton')
     assert isinstance(solver, NewtonSolver) and isinstance(solver, FkpSolver)
     # first point: exact solver, closest to the given start (paper: MGDexact + PlusPres)
     start = Pose(p + [1.0, 1.0, 1.0], R)
@@ -367,7 +367,7 @@ def test_newton_solver_falls_back_to_exact_when_newton_fails(paper, exact_cases)
 
 def test_exact_solver_picks_the_mode_closest_to_previous(paper, exact_cases):
     p, R, lengths, poses = exact_cases[2]
-    solver = get_solver('exact')
+    solver = make_fkp_solver('exact')
     assert isinstance(solver, ExactSolver)
     sol = solver.solve(paper, lengths, Pose(p + [5.0, 0.0, 0.0], R))
     assert sol.method == 'exact' and not sol.jumped and not sol.fell_back
@@ -392,25 +392,25 @@ def test_plugin_solver_by_module_path(tmp_path, monkeypatch, paper):
     """)
     )
     monkeypatch.syspath_prepend(str(tmp_path))
-    solver = get_solver('my_fkp_plugin:HomeNewton', max_iter=20)
+    solver = make_fkp_solver('my_fkp_plugin:HomeNewton', max_iter=20)
     assert solver.max_iter == 20 and isinstance(solver, FkpSolver)
     p = np.array([0.0, 10.0, 1010.0])
     sol = solver.solve(paper, ikp(paper, p, np.eye(3))[0], None)
     assert sol.method == 'home-newton'
     assert_allclose(sol.pose.position_mm, p, atol=1e-9)
     with pytest.raises(FkpError, match='no solve'):
-        get_solver('my_fkp_plugin:NOT_A_SOLVER')
+        make_fkp_solver('my_fkp_plugin:NOT_A_SOLVER')
     with pytest.raises(FkpError, match='takes no options'):
-        get_solver('my_fkp_plugin:NOT_A_SOLVER', max_iter=3)
+        make_fkp_solver('my_fkp_plugin:NOT_A_SOLVER', max_iter=3)
     with pytest.raises(FkpError, match="has no 'Missing'"):
-        get_solver('my_fkp_plugin:Missing')
+        make_fkp_solver('my_fkp_plugin:Missing')
     with pytest.raises(FkpError, match="cannot import 'no_such_module_xyz'"):
-        get_solver('no_such_module_xyz:Solver')
+        make_fkp_solver('no_such_module_xyz:Solver')
     sys.modules.pop('my_fkp_plugin', None)
 
 
 def test_unknown_solver_lists_the_known_ones():
     with pytest.raises(
-        FkpError, match=r"unknown solver 'newtonn' \(known: 'exact', 'newton', or 'module.path:ClassName'\)"
+        FkpError, match=r"unknown solver 'newtonn' \(known: 'exact', 'newton', 'tracking', or 'module.path:ClassName'\)"
     ):
-        get_solver('newtonn')
+        make_fkp_solver('newtonn')

@@ -113,6 +113,15 @@ def check_fields(obj, limits: dict[str, Limit]) -> None:
 # -- the tables of SimConfig, PidGains and AxisLimits ------------------------------------------
 ORDERS = (1, 2, 21, 3, 5)  # hexa_cnc.interpolation.ORDERS (tests check they agree)
 SERVO_MODES = ('ideal', 'pid')
+#: How the plant's drive takes its command (ros2_control's names): 'position', the axis is put at
+#: the command (the ``ideal`` servo); 'velocity', the command goes through an axis model (``pid``).
+COMMAND_INTERFACES = ('position', 'velocity')
+#: The old servo names and the command interface each meant.
+SERVO_COMMAND_INTERFACE = {'ideal': 'position', 'pid': 'velocity'}
+#: hexa_plant.actuator's axis models of a velocity command interface.
+AXIS_MODELS = ('first_order', 'second_order')
+#: The plant's built-in FKP solvers (hexa_plant.fkp.make_fkp_solver; or 'module.path:ClassName').
+FKP_SOLVERS = ('tracking', 'newton', 'exact')
 DERIVATIVES = ('analytic', 'finite')
 
 #: SimConfig's own fields (seconds, m/min, mm, µm as in SimConfig; hexa_eval.runner.SimConfig checks
@@ -141,9 +150,25 @@ GAIN_LIMITS: dict[str, Limit] = {
     'kd': Limit(float, 0.0, 1e3, '', 'derivative gain'),
     'kff': Limit(float, 0.0, 10.0, '', 'velocity feed-forward gain'),
 }
-#: The pid-mode drive (hexa_plant.actuator.AxisLimits).
+#: The velocity-interface drive (hexa_plant.actuator.AxisLimits). tau_s is the first-order model's;
+#: the masses, stiffness, damping and velocity-loop gain the second-order model's (v_max and a_max
+#: bound both). Ranges: from a gram to 100 t, from a soft belt to a solid steel bar.
 AXIS_LIMITS: dict[str, Limit] = {
     'tau_s': Limit(float, 0.0, 1.0, 's', 'axis time constant', low_open=True),
     'v_max_mm_s': Limit(float, 0.0, 1e6, 'mm/s', 'axis velocity limit', low_open=True),
     'a_max_mm_s2': Limit(float, 0.0, 1e9, 'mm/s²', 'axis acceleration limit', low_open=True),
+    'axis_model': Limit(str, choices=AXIS_MODELS, help='axis model of a velocity command'),
+    'motor_mass_kg': Limit(float, 0.0, 1e5, 'kg', 'motor and screw inertia on the nut travel', low_open=True),
+    'load_mass_kg': Limit(float, 0.0, 1e5, 'kg', 'nut, strut and platform share', low_open=True),
+    'stiffness_N_per_um': Limit(float, 0.0, 1e5, 'N/µm', 'ball-screw axial stiffness', low_open=True),
+    'damping_Ns_per_m': Limit(float, 0.0, 1e9, 'N s/m', 'ball-screw axial damping', low_open=True),
+    'velocity_gain_Ns_per_m': Limit(float, 0.0, 1e9, 'N s/m', 'drive velocity-loop gain', low_open=True),
+}
+#: The plant's own choices that are no SimConfig field (yet): its drive's command interface and its
+#: FKP solver (hexa_plant.plant_model.Plant, the plant node's parameters of the same names).
+PLANT_LIMITS: dict[str, Limit] = {
+    'command_interface': Limit(
+        str, choices=COMMAND_INTERFACES, nullable=True, help="the drive's command (default: the servo's)"
+    ),
+    'fkp': Limit(str, help="FKP solver: tracking, newton, exact or 'module.path:ClassName'"),
 }

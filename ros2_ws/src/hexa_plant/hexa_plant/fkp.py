@@ -7,8 +7,11 @@ Two solvers and a plug-in seam:
   near-singular Jacobian, and a branch jump (a solution far from the seed: another assembly mode).
 - :func:`exact_fkp` finds every real assembly mode: the paper's three-point model solved by msolve
   (:mod:`hexa_plant.fkp_exact`), each root refined by Newton on the float system and checked.
-- :func:`get_solver` names a solver: ``'newton'`` (the paper's MGDexact at the first point, then
-  MGDhybride tracking with an exact fallback), ``'exact'``, or ``'module.path:ClassName'``.
+- :func:`make_fkp_solver`, the one factory of FKP solvers (the plant's ``fkp``): ``'tracking'``
+  (the plant's built-in, :class:`hexa_plant.plant_model.TrackingSolver`), ``'newton'`` (the paper's
+  MGDexact at the first point, then MGDhybride tracking with an exact fallback, to NEWTON_TOL_MM),
+  ``'exact'``, or ``'module.path:ClassName'``: a class (or factory) whose instances have the
+  :class:`FkpSolver` method ``solve(machine, lengths_mm, previous) -> FkpSolution``.
 
 Poses are the tool point C (mm, base frame) and R (platform frame -> base frame).
 """
@@ -44,7 +47,7 @@ __all__ = [
     'pose_distance',
     'rotation_angle',
     'rotation_weight_mm',
-    'get_solver',
+    'make_fkp_solver',
     'NewtonSolver',
     'ExactSolver',
     'known_solvers',
@@ -277,6 +280,14 @@ class FkpSolution:
 
 @runtime_checkable
 class FkpSolver(Protocol):
+    """What the plant asks of a plug-in FKP solver, once per tick, in tick order.
+
+    ``machine`` is the true machine (hexa_plant.config.Machine: base_mm, platform_mm, home_mm, ...),
+    ``lengths_mm`` the six leg lengths (6,) at the tick's sampling instant, ``previous`` the pose of
+    the tick before (the start pose the CAM gives at the first tick; None when a caller has none).
+    The answer's ``pose`` (position_mm (3,), R (3, 3), residual_mm) is the tool pose; ``method`` 'exact'
+    or anything else (a tracking answer), ``fell_back`` counts in the run's fkp_fallbacks."""
+
     def solve(self, machine, lengths_mm, previous: Pose | None) -> FkpSolution: ...
 
 
@@ -364,21 +375,30 @@ class NewtonSolver:
         return FkpSolution(pose, 'exact', _far(machine, pose, previous, self.jump_mm, self.jump_rad), True, reason)
 
 
-_BUILTIN = {'newton': NewtonSolver, 'exact': ExactSolver}
+#: Built-in solvers by name: 'module:Class' (the plant's own tracking lives with the plant).
+_BUILTIN = {
+    'tracking': 'hexa_plant.plant_model:TrackingSolver',
+    'newton': 'hexa_plant.fkp:NewtonSolver',
+    'exact': 'hexa_plant.fkp:ExactSolver',
+}
 
 
 def known_solvers() -> list[str]:
     return sorted(_BUILTIN)
 
 
-def get_solver(name: str, **options) -> FkpSolver:
-    """A solver by name: 'newton', 'exact', or 'module.path:ClassName' (called with **options)."""
-    if name in _BUILTIN:
-        return _BUILTIN[name](**options)
+def make_fkp_solver(name_or_path: str, **options) -> FkpSolver:
+    """An FKP solver: a built-in name (known_solvers(): 'tracking', 'newton', 'exact') or
+    'module.path:ClassName' (a class or factory called with **options, or an object that has
+    solve). Every caller that picks a solver goes through here; a bad name is one FkpError line."""
+    if not isinstance(name_or_path, str) or not name_or_path.strip():
+        raise FkpError(f"fkp: solver: {name_or_path!r} is not a solver name or 'module.path:ClassName'")
+    name = name_or_path.strip()
+    path = _BUILTIN.get(name, name)
     known = ', '.join(repr(k) for k in known_solvers())
-    if ':' not in name:
+    if ':' not in path:
         raise FkpError(f"fkp: solver: unknown solver {name!r} (known: {known}, or 'module.path:ClassName')")
-    module_name, _, attr = name.partition(':')
+    module_name, _, attr = path.partition(':')
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
@@ -389,7 +409,10 @@ def get_solver(name: str, **options) -> FkpSolver:
         raise FkpError(f'fkp: solver: module {module_name!r} has no {attr!r}') from None
     if not callable(factory) and options:
         raise FkpError(f'fkp: solver: {name!r} is an object, not a class or factory: it takes no options')
-    solver = factory(**options) if callable(factory) else factory
+    try:
+        solver = factory(**options) if callable(factory) else factory
+    except TypeError as exc:
+        raise FkpError(f'fkp: solver: {name!r} cannot be made with {options or "no options"}: {exc}') from None
     if not callable(getattr(solver, 'solve', None)):
         raise FkpError(f'fkp: solver: {name!r} has no solve(machine, lengths_mm, previous) method')
     return solver

@@ -224,6 +224,7 @@ def _quantize(x, resolution):
 def motion(
     cmd,
     ideal,
+    encoder,
     noise,
     encoder_mm,
     previous,
@@ -240,7 +241,8 @@ def motion(
     """Axes and sensors of m ticks (plant_model.Plant.move), (m, 6) each, the same operations in
     the same order as the numpy expressions documented there. ideal: the axis stops where its
     quantized reading equals the command (actual = q(cmd) - noise); otherwise cmd already holds
-    the axis model's positions. timing: sample at the tick's real instant, linearly between the
+    the axis model's leg lengths and encoder (m, 6) what its encoder side is at (the leg itself for
+    the first-order model, the motor for the second-order one; unread when ideal). timing: sample at the tick's real instant, linearly between the
     previous and this tick's true lengths."""
     m = cmd.shape[0]
     for j in range(m):
@@ -249,9 +251,29 @@ def motion(
         for i in range(6):
             a = _quantize(cmd[j, i], encoder_mm) - noise[j, i] if ideal else cmd[j, i]
             actual[j, i] = a
-            measured[j, i] = _quantize(a + noise[j, i], encoder_mm)
+            measured[j, i] = _quantize((a if ideal else encoder[j, i]) + noise[j, i], encoder_mm)
             before = previous[i] if j == 0 else actual[j - 1, i]
             sampled[j, i] = a + (a - before) * (offset - skew_s[i]) / T_s_s if timing else a
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def second_order_axes(Phi, Gamma, gain, v_max, force_max, u, state, load, motor):
+    """The two-mass axes of m ticks (hexa_plant.actuator.SecondOrderAxisModel): per tick and axis
+    the velocity loop's force from the command u (m, 6) and the motor velocity at the tick's start,
+    then the exact map s <- Phi s + Gamma F of state (6, 4) = (x_l, x_m - x_l, v_m, v_l), updated in
+    place; load (m, 6) gets x_l, motor (m, 6) x_m. Phi's first column is e_0: x_l moves by increments."""
+    for j in range(u.shape[0]):
+        for i in range(6):
+            c = min(max(u[j, i], -v_max), v_max)
+            f = min(max(gain * (c - state[i, 2]), -force_max), force_max)
+            x, d, vm, vl = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+            x = x + (Phi[0, 1] * d + Phi[0, 2] * vm + Phi[0, 3] * vl + Gamma[0] * f)
+            d2 = Phi[1, 1] * d + Phi[1, 2] * vm + Phi[1, 3] * vl + Gamma[1] * f
+            vm2 = Phi[2, 1] * d + Phi[2, 2] * vm + Phi[2, 3] * vl + Gamma[2] * f
+            vl2 = Phi[3, 1] * d + Phi[3, 2] * vm + Phi[3, 3] * vl + Gamma[3] * f
+            state[i, 0], state[i, 1], state[i, 2], state[i, 3] = x, d2, vm2, vl2
+            load[j, i] = x
+            motor[j, i] = x + d2
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

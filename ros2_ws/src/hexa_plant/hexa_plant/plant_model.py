@@ -3,17 +3,23 @@
 The CNC believes the nominal machine; the plant moves with the TRUE one (nominal
 plus configuration errors drawn once). Each servo tick it
 
-1. moves the axes (``move``): ideal mode puts each axis where its sensor reads the
-   command, so the true length is the command minus the sensor error; pid mode
-   integrates the velocity command through the axis model and the sensor reads the
-   true length plus its error. Encoder readings are quantized. The lengths the
+1. moves the axes (``move``) through the drive's command interface (ros2_control's names):
+   ``position`` (the ``ideal`` servo) puts each axis where its sensor reads the command, so
+   the true length is the command minus the sensor error; ``velocity`` (the ``pid`` servo)
+   integrates the velocity command through the axis model (hexa_plant.actuator: first or
+   second order) and the sensor reads its encoder side (the leg, or the motor of a
+   second-order axis) plus its error. Encoder readings are quantized. The lengths the
    platform actually has at the sampling instant include the timing errors
    (clock jitter and resolution, per-axis skew), by linear interpolation between
    this tick's and the previous tick's lengths.
-2. finds the tool pose (``locate``) by FKP with the true machine: at the first tick the
-   exact solver's real root closest to the start pose (the paper's PlusPres), carried to
-   the true machine by Newton; Newton from the CAM's pose of each tick after; and the
-   exact solver again when Newton fails or lands on another assembly mode.
+2. finds the tool pose (``locate``) by FKP with the true machine. The built-in solver
+   (``fkp='tracking'``): at the first tick the exact solver's real root closest to the start
+   pose (the paper's PlusPres), carried to the true machine by Newton; Newton from the CAM's
+   pose of each tick after; and the exact solver again when Newton fails or lands on another
+   assembly mode. Any other solver (hexa_plant.fkp.make_fkp_solver: 'newton', 'exact',
+   'module.path:ClassName') gets the hexa_plant.fkp.FkpSolver protocol, one tick at a time:
+   ``solve(true_machine, lengths_mm (6,), previous)`` with the previous tick's pose (the
+   start pose at the first tick).
 
 ``move``/``locate`` take stacks of ticks and process them in order; ``step`` is one
 tick. Stack and tick give bit-identical numbers (same elementwise operations, same
@@ -26,10 +32,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexa_plant.actuator import AxisLimits, AxisModel
+from hexa_common.limits import COMMAND_INTERFACES, SERVO_COMMAND_INTERFACE
+from hexa_plant.actuator import AxisLimits, make_axis_model
 from hexa_plant.config import Machine
 from hexa_plant.errors import ErrorDraws, ErrorModel
-from hexa_plant.fkp import JACOBIAN_COND_MAX, NEWTON_TOL_MM, exact_fkp, newton_fkp
+from hexa_plant.exceptions import FkpError
+from hexa_plant.fkp import (
+    JACOBIAN_COND_MAX,
+    NEWTON_TOL_MM,
+    FkpSolution,
+    Pose,
+    exact_fkp,
+    make_fkp_solver,
+    newton_fkp,
+)
 
 #: Newton steps per tick when the FKP error source is off. Seeds are the CAM's pose of the
 #: same tick, within the errors' reach (< 1 mm) of the answer: three steps reach double
@@ -81,15 +97,17 @@ class Plant:
         start_position_mm,
         start_R=np.eye(3),
         initial_lengths_mm,
-        servo_mode: str = 'ideal',
+        command_interface: str | None = None,
+        servo_mode: str | None = None,
         axis: AxisLimits | None = None,
+        fkp: str = 'tracking',
     ):
-        if servo_mode not in ('ideal', 'pid'):
-            raise ValueError(f"servo_mode must be 'ideal' or 'pid', got {servo_mode!r}")
+        self.command_interface = command_interface_of(command_interface, servo_mode)
         self.nominal = machine
         self.errors = errors
         self.T_s_s = float(T_s_s)
-        self.servo_mode = servo_mode
+        #: the old name of the command interface (callers that still read it)
+        self.servo_mode = 'ideal' if self.command_interface == 'position' else 'pid'
         draws = ErrorDraws.from_seed(seed)
         self.true_machine = machine.perturbed(draws.configuration, errors.oa_max_mm, errors.cb_max_mm)
         self.skew_s = draws.skew.uniform(0.0, errors.axis_skew_max_s, 6) if errors.axis_skew_max_s else np.zeros(6)
@@ -98,7 +116,10 @@ class Plant:
         self._tick = 0
         self._previous_mm = np.array(initial_lengths_mm, dtype=float)
         self._initial_mm = self._previous_mm.copy()
-        self._axis = AxisModel(axis or AxisLimits(), self.T_s_s, initial_lengths_mm) if servo_mode == 'pid' else None
+        velocity = self.command_interface == 'velocity'
+        self._axis = make_axis_model(axis or AxisLimits(), self.T_s_s, initial_lengths_mm) if velocity else None
+        self.fkp = make_fkp_solver(fkp)
+        self._tracking = isinstance(self.fkp, TrackingSolver)  # the built-in: batched, seeded by the CAM
         self._start = (np.asarray(start_position_mm, dtype=float), np.asarray(start_R, dtype=float))
         self._pose = None  # previous located pose (position (3,), R (3, 3))
         self.fallbacks = 0
@@ -106,8 +127,8 @@ class Plant:
     # -- 1. axes, sensors, timing -------------------------------------------------------------
     def move(self, command_position_mm, command_velocity_mm_s) -> Motion:
         """Axes and sensors of m ticks (rows), compiled (hexa_plant.kernels.motion), as
-            actual   = q(cmd) - noise  (ideal)  or the axis model's positions (pid)
-            measured = q(actual + noise)
+            actual   = q(cmd) - noise  (position)  or the axis model's leg lengths (velocity)
+            measured = q(actual + noise)  (position)  or q(encoder side + noise) (velocity)
             sampled  = actual + (actual - previous) * (offset - skew) / T_s   (timing errors on)
         with q the encoder quantization, noise the sensor error, previous the row before (the
         last tick's for the first), offset = q_t(k T_s + jitter) - k T_s the tick's real sampling
@@ -119,11 +140,9 @@ class Plant:
         m = cmd.shape[0]
         e = self.errors
         noise = self._sensor.uniform(-e.sensor_max_mm, e.sensor_max_mm, (m, 6)) if e.sensor_max_mm else np.zeros((m, 6))
+        encoder = cmd
         if self._axis is not None:
-            u = np.asarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
-            cmd = np.empty((m, 6))
-            for j in range(m):
-                cmd[j] = self._axis.step(u[j])
+            cmd, encoder = self._axis.move(command_velocity_mm_s)
         timing = bool(e.clock_jitter_s or e.time_resolution_s or e.axis_skew_max_s)
         jitter = (
             self._timing.uniform(-e.clock_jitter_s, e.clock_jitter_s, m) if timing and e.clock_jitter_s else np.zeros(m)
@@ -132,6 +151,7 @@ class Plant:
         kernels.motion(
             np.ascontiguousarray(cmd),
             self._axis is None,
+            np.ascontiguousarray(encoder),
             noise,
             float(e.encoder_resolution_mm),
             self._previous_mm,
@@ -164,6 +184,8 @@ class Plant:
         replaced by the exact solver's real solution closest to the previous tick's pose.
         """
         lengths = np.asarray(lengths_mm, dtype=float).reshape(-1, 6)
+        if not self._tracking:
+            return self._locate_with_plugin(lengths)
         seeds_p = np.asarray(seed_position_mm, dtype=float).reshape(-1, 3)
         seeds_R = np.asarray(seed_R, dtype=float).reshape(-1, 3, 3)
         m = lengths.shape[0]
@@ -194,8 +216,26 @@ class Plant:
     def solve_start(self) -> None:
         """The exact solve the first tick needs (_first_pose: the nominal machine at the start
         lengths), done now and cached by its input, so the first tick only runs Newton from it: a
-        node does this start-up work (~1 s of msolve) before it reports ready."""
-        _exact_closest(self.nominal, self._initial_mm, self._start)
+        node does this start-up work (~1 s of msolve) before it reports ready. Another FKP solver
+        has its own start (its first solve): nothing to do here."""
+        if self._tracking:
+            _exact_closest(self.nominal, self._initial_mm, self._start)
+
+    def _locate_with_plugin(self, lengths) -> Located:
+        """Poses of the rows in order by the FkpSolver protocol, one tick at a time: solve(true
+        machine, lengths (6,), previous pose), previous the start pose at the first tick."""
+        m = lengths.shape[0]
+        out = Located(np.empty((m, 3)), np.empty((m, 3, 3)), np.empty(m, dtype=np.int8), np.empty(m))
+        for j in range(m):
+            previous = Pose(*self._start) if self._pose is None else Pose(*self._pose)
+            sol = self.fkp.solve(self.true_machine, lengths[j].copy(), previous)
+            p, R = _plugin_pose(self.fkp, sol)
+            out.position_mm[j], out.R[j] = p, R
+            out.residual_mm[j] = float(getattr(sol.pose, 'residual_mm', np.nan))
+            out.method[j] = METHOD_RECOVERED if sol.fell_back else METHOD_EXACT if sol.method == 'exact' else METHOD_TRACK
+            self.fallbacks += bool(sol.fell_back)
+            self._pose = (p, R)
+        return out
 
     def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):
         """One tick: (Motion, Located) for a single row."""
@@ -244,6 +284,78 @@ class Plant:
             method,
             best.residual_mm,
         )
+
+
+def command_interface_of(command_interface: str | None, servo_mode: str | None = None) -> str:
+    """The drive's command interface from its name or the old servo name ('ideal' -> 'position',
+    'pid' -> 'velocity'); 'position' when neither is given, ValueError when they disagree."""
+    if servo_mode is not None and servo_mode not in SERVO_COMMAND_INTERFACE:
+        raise ValueError(f"servo_mode must be 'ideal' or 'pid', got {servo_mode!r}")
+    if command_interface is not None and command_interface not in COMMAND_INTERFACES:
+        raise ValueError(f'command_interface must be one of {", ".join(COMMAND_INTERFACES)}, got {command_interface!r}')
+    implied = None if servo_mode is None else SERVO_COMMAND_INTERFACE[servo_mode]
+    if command_interface is not None and implied is not None and implied != command_interface:
+        raise ValueError(
+            f'command_interface {command_interface!r} and servo_mode {servo_mode!r} disagree '
+            f'(servo_mode {servo_mode!r} is the {implied!r} interface): give one of them'
+        )
+    return command_interface or implied or 'position'
+
+
+class TrackingSolver:
+    """The plant's built-in FKP (``fkp='tracking'``, the paper's MGDexact + MGDhybride).
+
+    The plant runs it batched (Plant.locate): every tick seeded by the CAM's pose of the same
+    instant, a fixed budget of Newton steps, the exact solver on failure or a jump. As an FkpSolver
+    for any other caller, one tick: TRACK_ITERATIONS Newton steps from ``previous`` (home at the
+    start: the exact solver's root closest to it), the exact solver's root closest to ``previous``
+    when Newton does not reach NEWTON_TOL_MM or lands farther than JUMP_MM / JUMP_RAD from it."""
+
+    def __init__(self, *, iterations: int = TRACK_ITERATIONS):
+        self.iterations = int(iterations)
+
+    def solve(self, machine, lengths_mm, previous: Pose | None) -> FkpSolution:
+        lengths = np.asarray(lengths_mm, dtype=float).reshape(6)
+        if previous is None:
+            ref = (np.asarray(machine.home_mm, dtype=float), np.eye(3))
+            best = _exact_closest(machine, lengths, ref)
+            return FkpSolution(Pose(best.position_mm, best.R, best.residual_mm), 'exact', False, False)
+        ref = (np.asarray(previous.position_mm, dtype=float), np.asarray(previous.R, dtype=float))
+        res = newton_fkp(
+            machine,
+            lengths[None],
+            ref[0],
+            ref[1],
+            tol_mm=NEVER_STOP,
+            max_iter=self.iterations,
+            jump_mm=np.inf,
+            jump_rad=np.inf,
+        )
+        ok = np.isfinite(res.residual_mm[0]) and res.condition[0] <= JACOBIAN_COND_MAX
+        ok = ok and res.residual_mm[0] <= NEWTON_TOL_MM
+        jumped = bool(_far(res.position_mm, res.R, ref[0][None], ref[1][None])[0])
+        if ok and not jumped:
+            return FkpSolution(Pose(res.position_mm[0], res.R[0], float(res.residual_mm[0])), 'newton', False, False)
+        best = _exact_closest(machine, lengths, ref)
+        far = bool(_far(best.position_mm[None], best.R[None], ref[0][None], ref[1][None])[0])
+        reason = 'newton jumped to another assembly mode' if ok else 'newton did not converge'
+        return FkpSolution(Pose(best.position_mm, best.R, best.residual_mm), 'exact', far, True, reason)
+
+
+def _plugin_pose(solver, sol) -> tuple[np.ndarray, np.ndarray]:
+    """The pose of a plug-in's answer, checked: a finite (3,) position and (3, 3) rotation."""
+    name = f'{type(solver).__module__}:{type(solver).__qualname__}'
+    pose = getattr(sol, 'pose', None)
+    try:
+        p = np.array(pose.position_mm, dtype=float).reshape(3)
+        R = np.array(pose.R, dtype=float).reshape(3, 3)
+    except (AttributeError, TypeError, ValueError):
+        raise FkpError(
+            f'fkp: {name}.solve must return an FkpSolution whose pose has position_mm (3,) and R (3, 3)'
+        ) from None
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
+        raise FkpError(f'fkp: {name}.solve returned a non-finite pose')
+    return p, R
 
 
 def _far(p, R, ref_p, ref_R) -> np.ndarray:

@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS
+from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, PLANT_LIMITS, SIM_LIMITS
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 
 TABLES = {'': SIM_LIMITS, 'errors': ERROR_LIMITS, 'gains': GAIN_LIMITS, 'axis': AXIS_LIMITS}
@@ -33,7 +33,12 @@ def _node_params():
 
 #: Which rows each node must declare: (table prefix, field names); every row of a table when None.
 EXPECTED = {
-    'plant': [('', ('machine', 'seed', 'T_p_s', 'T_s_s', 'servo')), ('errors', None), ('axis', None)],
+    'plant': [
+        ('', ('machine', 'seed', 'T_p_s', 'T_s_s', 'servo')),
+        ('', PLANT_LIMITS),  # command_interface, fkp: the plant's own rows (no SimConfig field yet)
+        ('errors', None),
+        ('axis', None),
+    ],
     'cam': [
         ('', ('task', 'machine', 'feed_m_min', 'T_p_s', 'T_c_s', 'chord_mm', 'derivatives')),
         ('', {'cad_resolution_mm': ERROR_LIMITS['cad_resolution_mm']}),
@@ -122,6 +127,33 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
         'plant',
         ['-p', 'axis.tau_s:=0.0'],  # inside ROS' closed range, refused by the row
         'plant: axis.tau_s=0.0: must be a finite number greater than 0 and at most 1 s',
+    ),
+    (
+        'hexa_plant',
+        'plant',
+        ['-p', 'command_interface:=torque'],
+        "plant: command_interface='torque': must be one of position, velocity, or '' (not set)",
+    ),
+    (
+        'hexa_plant',
+        'plant',
+        ['-p', 'fkp:=newtonn'],
+        "plant: fkp='newtonn': unknown solver 'newtonn' (known: 'exact', 'newton', 'tracking', "
+        "or 'module.path:ClassName')",
+    ),
+    (
+        'hexa_plant',
+        'plant',
+        [
+            '-p',
+            'command_interface:=velocity',
+            '-p',
+            'axis.axis_model:=second_order',
+            '-p',
+            'axis.velocity_gain_Ns_per_m:=500000.0',
+        ],
+        'plant: second-order axis: the velocity loop sampled at T_s = 0.001 s is unstable (spectral radius '
+        '1.589 >= 1): velocity_gain_Ns_per_m = 500000 must be well below 2 motor_mass_kg / T_s = 4e+05',
     ),
     (
         'hexa_cam',

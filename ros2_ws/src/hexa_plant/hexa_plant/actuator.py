@@ -107,7 +107,7 @@ class AxisModel:
         return self.length_mm
 
     def move(self, command_velocity_mm_s) -> tuple[np.ndarray, np.ndarray]:
-        """m ticks (rows of u (m, 6)): (leg lengths, encoder-side positions), (m, 6) each; the
+        """Rows of u (m, 6) are m ticks: (leg lengths, encoder-side positions), (m, 6) each; the
         encoder reads the leg itself."""
         u = np.asarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
         out = np.empty((u.shape[0], 6))
@@ -187,7 +187,7 @@ class SecondOrderAxisModel:
         return self.state[:, 2].copy()
 
     def move(self, command_velocity_mm_s) -> tuple[np.ndarray, np.ndarray]:
-        """m ticks (rows of u (m, 6)): (leg lengths, motor-side positions), (m, 6) each."""
+        """Rows of u (m, 6) are m ticks: (leg lengths, motor-side positions), (m, 6) each."""
         from hexa_plant import kernels
 
         u = np.ascontiguousarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
@@ -209,4 +209,3 @@ class SecondOrderAxisModel:
     def step(self, command_velocity_mm_s) -> np.ndarray:
         """One tick: the leg lengths (6,)."""
         return self.move(command_velocity_mm_s)[0][0]
-

@@ -242,8 +242,8 @@ def motion(
     the same order as the numpy expressions documented there. ideal: the axis stops where its
     quantized reading equals the command (actual = q(cmd) - noise); otherwise cmd already holds
     the axis model's leg lengths and encoder (m, 6) what its encoder side is at (the leg itself for
-    the first-order model, the motor for the second-order one; unread when ideal). timing: sample at the tick's real instant, linearly between the
-    previous and this tick's true lengths."""
+    the first-order model, the motor for the second-order one; unread when ideal). timing: sample
+    at the tick's real instant, linearly between the previous and this tick's true lengths."""
     m = cmd.shape[0]
     for j in range(m):
         nominal = (first_tick + j) * T_s_s

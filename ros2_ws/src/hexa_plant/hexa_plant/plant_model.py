@@ -37,15 +37,7 @@ from hexa_plant.actuator import AxisLimits, make_axis_model
 from hexa_plant.config import Machine
 from hexa_plant.errors import ErrorDraws, ErrorModel
 from hexa_plant.exceptions import FkpError
-from hexa_plant.fkp import (
-    JACOBIAN_COND_MAX,
-    NEWTON_TOL_MM,
-    FkpSolution,
-    Pose,
-    exact_fkp,
-    make_fkp_solver,
-    newton_fkp,
-)
+from hexa_plant.fkp import JACOBIAN_COND_MAX, NEWTON_TOL_MM, FkpSolution, Pose, exact_fkp, make_fkp_solver, newton_fkp
 
 #: Newton steps per tick when the FKP error source is off. Seeds are the CAM's pose of the
 #: same tick, within the errors' reach (< 1 mm) of the answer: three steps reach double
@@ -232,7 +224,8 @@ class Plant:
             p, R = _plugin_pose(self.fkp, sol)
             out.position_mm[j], out.R[j] = p, R
             out.residual_mm[j] = float(getattr(sol.pose, 'residual_mm', np.nan))
-            out.method[j] = METHOD_RECOVERED if sol.fell_back else METHOD_EXACT if sol.method == 'exact' else METHOD_TRACK
+            exact = METHOD_EXACT if sol.method == 'exact' else METHOD_TRACK
+            out.method[j] = METHOD_RECOVERED if sol.fell_back else exact
             self.fallbacks += bool(sol.fell_back)
             self._pose = (p, R)
         return out

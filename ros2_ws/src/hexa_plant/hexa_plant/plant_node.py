@@ -52,17 +52,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from hexa_common.limits import AXIS_LIMITS, SIM_LIMITS
+from hexa_common.limits import AXIS_LIMITS, PLANT_LIMITS, SIM_LIMITS
 from hexa_common.timegrid import TickGrid, block_ticks, seconds_to_ns, tick_time_s
-from hexa_plant.actuator import AxisLimits
+from hexa_plant.actuator import AxisLimits, make_axis_model
 from hexa_plant.config import load_machine
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_plant.errors import ErrorModel
+from hexa_plant.exceptions import FkpError
+from hexa_plant.fkp import make_fkp_solver
 from hexa_plant.fkp_exact import MsolveBudget, charged_to
 from hexa_plant.kinematics import quaternions_from_matrices
-from hexa_plant.plant_model import JUMP_MM, Plant
+from hexa_plant.plant_model import JUMP_MM, Plant, command_interface_of
 from hexa_plant.seeds import PathSeeds
 from hexa_ros import conversions, qos, topics, wire
+from hexa_ros.exceptions import ParameterError
 from hexa_ros.lockstep import (
     PLANT_PHASE,
     WATCHDOG_S,
@@ -102,7 +105,18 @@ PARAMS = (
         ParamSpec.of('seed', SIM_LIMITS['seed'], 0, 'seed of every error draw'),
         ParamSpec.of('T_p_s', SIM_LIMITS['T_p_s'], 0.010, 'path-following cycle T_p [s]'),
         ParamSpec.of('T_s_s', SIM_LIMITS['T_s_s'], 0.001, 'servo cycle T_s [s]'),
-        ParamSpec.of('servo', SIM_LIMITS['servo'], 'ideal', 'servo law the axes answer to'),
+        ParamSpec.of(
+            'servo', SIM_LIMITS['servo'], 'ideal', 'servo law the axes answer to (when command_interface is not set)'
+        ),
+        ParamSpec.of(
+            'command_interface',
+            PLANT_LIMITS['command_interface'],
+            None,
+            "the drive's command: position (the axis is put at it) or velocity (through the axis model); "
+            "'' (not set): the servo parameter's (ideal: position, pid: velocity)",
+            unset='',
+        ),
+        ParamSpec.of('fkp', PLANT_LIMITS['fkp'], 'tracking', PLANT_LIMITS['fkp'].help),
         # the node's own (not configuration fields: no core row)
         ParamSpec('expected_readers', 6, 'readers of /hexa/joint_states to wait for before tick 0', low=0, high=1000),
         ParamSpec('expected_observers', 0, 'readers of /hexa/tool_pose to wait for before tick 0', low=0, high=1000),
@@ -133,6 +147,18 @@ class PlantNode(Node):
         self.machine = load_machine(p['machine'])
         self.errors = ErrorModel(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('errors.')})
         self.axis_limits = AxisLimits(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('axis.')})
+        # command_interface, when set, decides; the old servo parameter only when it is not
+        self.command_interface = p['command_interface'] or command_interface_of(None, p['servo'])
+        # refused now, one line (hexa_ros.runtime.node_main), not at tick 0
+        try:
+            if self.command_interface == 'velocity':
+                make_axis_model(self.axis_limits, p['T_s_s'], np.zeros(6))  # the second order's stability
+            make_fkp_solver(p['fkp'])
+        except FkpError as exc:
+            why = str(exc).removeprefix('fkp: solver: ')
+            raise ParameterError(f'{self.get_name()}: fkp={p["fkp"]!r}: {why}') from None
+        except ValueError as exc:
+            raise ParameterError(f'{self.get_name()}: {exc}') from None
         self.core = None
         # every exact FKP of the run (start-up, lock-step ticks, the realtime FKP thread) shares one
         # msolve budget, as hexa_eval.runner.simulate's run does (hexa_plant.fkp_exact.RUN_BUDGET_S)
@@ -255,8 +281,9 @@ class PlantNode(Node):
             start_position_mm=start_p,
             start_R=start_R,
             initial_lengths_mm=self._initial_lengths,
-            servo_mode=p['servo'],
+            command_interface=self.command_interface,
             axis=self.axis_limits,
+            fkp=p['fkp'],
         )
         if self.realtime:
             self._last_lengths = np.array(self._initial_lengths, dtype=float)

@@ -179,7 +179,7 @@ def node_plan(
         'mode': mode,
     }
     plant.update({f'errors.{k}': (float(v) if isinstance(v, float) else v) for k, v in e.to_dict().items()})
-    plant.update({f'axis.{k}': float(v) for k, v in vars(c.axis).items()})
+    plant.update({f'axis.{k}': v if isinstance(v, str) else float(v) for k, v in vars(c.axis).items()})
     specs.append(NodeSpec('plant', 'hexa_plant', 'plant', plant))
     # The evaluator measures against the nominal task and never uses the CAM's tables.
     specs.append(

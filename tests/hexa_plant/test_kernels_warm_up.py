@@ -25,10 +25,11 @@ from hexa_plant.errors import ErrorModel
 base = SimConfig(task=sys.argv[1])
 for config in (base, base.replace(errors=ErrorModel.off()), base.replace(servo='pid')):
     simulate(config)
+simulate(base.replace(servo='pid', axis_model='second_order'))
 print(json.dumps({**kernels.kernel_report(kernels), **kernels.kernel_report(polyline_kernel)}))
 """
 
-PLANT_KERNELS = {'ikp', 'motion', 'newton', 'quaternions'}
+PLANT_KERNELS = {'ikp', 'motion', 'newton', 'quaternions', 'first_order_axes', 'second_order_axes'}
 POLYLINE_KERNELS = {'deviation_in_window', 'deviation_from_table'}
 CHECK_KERNELS = {'measures'}
 

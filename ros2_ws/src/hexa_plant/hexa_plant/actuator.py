@@ -108,11 +108,18 @@ class AxisModel:
 
     def move(self, command_velocity_mm_s) -> tuple[np.ndarray, np.ndarray]:
         """Rows of u (m, 6) are m ticks: (leg lengths, encoder-side positions), (m, 6) each; the
-        encoder reads the leg itself."""
-        u = np.asarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
+        encoder reads the leg itself. Compiled (hexa_plant.kernels.first_order_axes): the bits of
+        step, tick after tick."""
+        from hexa_plant import kernels
+
+        u = np.ascontiguousarray(command_velocity_mm_s, dtype=float).reshape(-1, 6)
         out = np.empty((u.shape[0], 6))
-        for j in range(u.shape[0]):
-            out[j] = self.step(u[j])
+        lim = self.limits
+        length, velocity = self.length_mm.copy(), self.velocity_mm_s.copy()
+        kernels.first_order_axes(
+            float(lim.tau_s), float(lim.v_max_mm_s), float(lim.a_max_mm_s2), float(self.T_s_s), u, length, velocity, out
+        )
+        self.length_mm, self.velocity_mm_s = length, velocity
         return out, out
 
 

@@ -36,18 +36,18 @@ def warm_up() -> dict[str, str]:
     # the plant's axes and sensors with every error on, and its true (perturbed) machine
     plant = Plant(machine, ErrorModel(), 0, 0.001, start_position_mm=p[0], start_R=R[0], initial_lengths_mm=lengths[0])
     plant.move(lengths, np.zeros_like(lengths))
-    # a velocity drive's second-order axes (first-order axes are numpy)
-    axis = AxisLimits(axis_model='second_order')
-    Plant(
-        machine,
-        ErrorModel(),
-        0,
-        0.001,
-        start_position_mm=p[0],
-        start_R=R[0],
-        initial_lengths_mm=lengths[0],
-        command_interface='velocity',
-        axis=axis,
-    ).move(lengths, np.zeros_like(lengths))
+    # a velocity drive's axes, first and second order
+    for model in ('first_order', 'second_order'):
+        Plant(
+            machine,
+            ErrorModel(),
+            0,
+            0.001,
+            start_position_mm=p[0],
+            start_R=R[0],
+            initial_lengths_mm=lengths[0],
+            command_interface='velocity',
+            axis=AxisLimits(axis_model=model),
+        ).move(lengths, np.zeros_like(lengths))
     newton_fkp(plant.true_machine, lengths, p, R)
     return kernel_report(kernels)

@@ -257,6 +257,20 @@ def motion(
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def first_order_axes(tau, v_max, a_max, T_s, u, length, velocity, out):
+    """The first-order axes of m ticks (hexa_plant.actuator.AxisModel.step, the same operations in
+    the same order: clip is min(max(.)) on a finite value): per tick and axis, from the command u
+    (m, 6), length (6,) and velocity (6,) updated in place; out (m, 6) gets the lengths."""
+    for j in range(u.shape[0]):
+        for i in range(6):
+            a = min(max((u[j, i] - velocity[i]) / tau, -a_max), a_max)
+            v = min(max(velocity[i] + a * T_s, -v_max), v_max)
+            velocity[i] = v
+            length[i] = length[i] + v * T_s
+            out[j, i] = length[i]
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def second_order_axes(Phi, Gamma, gain, v_max, force_max, u, state, load, motor):
     """The two-mass axes of m ticks (hexa_plant.actuator.SecondOrderAxisModel): per tick and axis
     the velocity loop's force from the command u (m, 6) and the motor velocity at the tick's start,

@@ -152,8 +152,8 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
             '-p',
             'axis.velocity_gain_Ns_per_m:=500000.0',
         ],
-        'plant: second-order axis: the velocity loop sampled at T_s = 0.001 s is unstable (spectral radius '
-        '1.589 >= 1): velocity_gain_Ns_per_m = 500000 must be well below 2 motor_mass_kg / T_s = 4e+05',
+        'plant: velocity_gain_Ns_per_m=500000.0: second-order axis: the velocity loop sampled at T_s = 0.001 s '
+        'is unstable (spectral radius 1.589 >= 1): must be well below 2 motor_mass_kg / T_s = 4e+05',
     ),
     (
         'hexa_cam',

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexa_common.exceptions import InputError
 from hexa_common.limits import AXIS_LIMITS, AXIS_MODELS, check_fields
 
 #: N/µm -> kg/s² (N/m): the model's force unit is kg mm/s² (mN) and its lengths mm, so a
@@ -162,10 +163,12 @@ class SecondOrderAxisModel:
         if not rho < 1.0:
             # a rigid mass under a velocity loop sampled at T_s is stable for K_v T_s / m_m < 2
             bound = 2.0 * limits.motor_mass_kg / T_s_s
-            raise ValueError(
+            raise InputError(
+                'velocity_gain_Ns_per_m',
+                limits.velocity_gain_Ns_per_m,
                 f'second-order axis: the velocity loop sampled at T_s = {T_s_s:g} s is unstable '
-                f'(spectral radius {rho:.4g} >= 1): velocity_gain_Ns_per_m = {limits.velocity_gain_Ns_per_m:g} '
-                f'must be well below 2 motor_mass_kg / T_s = {bound:.4g}'
+                f'(spectral radius {rho:.4g} >= 1): must be well below 2 motor_mass_kg / T_s = {bound:.4g}',
+                ('T_s_s', 'motor_mass_kg'),
             )
         self.limits = limits
         self.T_s_s = T_s_s

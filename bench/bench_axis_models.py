@@ -77,8 +77,8 @@ def main():
             'stack_s': round(stack, 4),
             'tick_by_tick_s': round(single, 4),
         }
-    out['second_over_first_stack'] = round(out['first_order']['stack_s'] / out['second_order']['stack_s'], 2)
-    out['second_over_first_tick_by_tick'] = round(
+    out['throughput_second_over_first_stack'] = round(out['first_order']['stack_s'] / out['second_order']['stack_s'], 2)
+    out['throughput_second_over_first_tick_by_tick'] = round(
         out['first_order']['tick_by_tick_s'] / out['second_order']['tick_by_tick_s'], 2
     )
     out['machine'] = {'cpus': os.cpu_count(), 'python': platform.python_version()}

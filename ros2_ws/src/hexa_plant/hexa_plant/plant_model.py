@@ -219,7 +219,8 @@ class Plant:
         m = lengths.shape[0]
         out = Located(np.empty((m, 3)), np.empty((m, 3, 3)), np.empty(m, dtype=np.int8), np.empty(m))
         for j in range(m):
-            previous = Pose(*self._start) if self._pose is None else Pose(*self._pose)
+            p0, R0 = self._start if self._pose is None else self._pose
+            previous = Pose(p0.copy(), R0.copy())  # the plug-in's to keep or change
             sol = self.fkp.solve(self.true_machine, lengths[j].copy(), previous)
             p, R = _plugin_pose(self.fkp, sol)
             out.position_mm[j], out.R[j] = p, R

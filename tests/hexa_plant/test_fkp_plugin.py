@@ -163,3 +163,11 @@ def test_a_bad_name_is_one_clear_error(machine, name, message):
 def test_a_plugin_answer_that_is_no_pose_is_refused(machine, cls, message):
     with pytest.raises(FkpError, match=message):
         _run(machine, f'{__name__}:{cls}', ErrorModel.off())
+
+
+def test_the_plant_takes_a_solver_the_factory_made(machine):
+    """The node makes its solver once (refusing a bad name at start) and hands it to the plant."""
+    solver = make_fkp_solver(f'{__name__}:NewtonFromPrevious')
+    plant, a, b, pos, _ = _run(machine, solver, ErrorModel.off())
+    assert plant.fkp is solver and solver.calls == len(pos)
+    assert_allclose(np.vstack([a.position_mm, b.position_mm]), pos, rtol=0, atol=1e-9)

@@ -92,7 +92,7 @@ class Plant:
         command_interface: str | None = None,
         servo_mode: str | None = None,
         axis: AxisLimits | None = None,
-        fkp: str = 'tracking',
+        fkp='tracking',
     ):
         self.command_interface = command_interface_of(command_interface, servo_mode)
         self.nominal = machine
@@ -110,7 +110,7 @@ class Plant:
         self._initial_mm = self._previous_mm.copy()
         velocity = self.command_interface == 'velocity'
         self._axis = make_axis_model(axis or AxisLimits(), self.T_s_s, initial_lengths_mm) if velocity else None
-        self.fkp = make_fkp_solver(fkp)
+        self.fkp = make_fkp_solver(fkp) if isinstance(fkp, str) else fkp  # a name, or a solver made by it
         self._tracking = isinstance(self.fkp, TrackingSolver)  # the built-in: batched, seeded by the CAM
         self._start = (np.asarray(start_position_mm, dtype=float), np.asarray(start_R, dtype=float))
         self._pose = None  # previous located pose (position (3,), R (3, 3))

@@ -31,6 +31,11 @@ Every exact FKP of the run (the start pose, each recovery, on whichever thread) 
 msolve budget (hexa_plant.fkp_exact.RUN_BUDGET_S), as a `hexa sim` run's are: a run whose Newton
 keeps failing stops instead of spending 30 s per tick. The final status gives what it spent.
 
+The drive takes the servos' commands by its command_interface parameter (position, or velocity
+through the axis model of the axis.* parameters: docs/plant.md; when not set, the old servo
+parameter's), and the tool pose comes from the FKP solver its fkp parameter names
+(hexa_plant.fkp.make_fkp_solver: tracking, newton, exact or module.path:ClassName).
+
 Newton seeds come from the theoretical path on /hexa/nominal_path exactly as
 hexa_eval.runner.path_seeds builds them, so the graph and `hexa sim` give the same bits.
 Hot streams are raw CDR (hexa_ros.wire)."""
@@ -153,7 +158,7 @@ class PlantNode(Node):
         try:
             if self.command_interface == 'velocity':
                 make_axis_model(self.axis_limits, p['T_s_s'], np.zeros(6))  # the second order's stability
-            make_fkp_solver(p['fkp'])
+            self.fkp = make_fkp_solver(p['fkp'])  # made once: the plant core gets this one
         except FkpError as exc:
             why = str(exc).removeprefix('fkp: solver: ')
             raise ParameterError(f'{self.get_name()}: fkp={p["fkp"]!r}: {why}') from None
@@ -283,7 +288,7 @@ class PlantNode(Node):
             initial_lengths_mm=self._initial_lengths,
             command_interface=self.command_interface,
             axis=self.axis_limits,
-            fkp=p['fkp'],
+            fkp=self.fkp,
         )
         if self.realtime:
             self._last_lengths = np.array(self._initial_lengths, dtype=float)

@@ -55,7 +55,7 @@ class AxisLimits:
     v_max_mm_s: float = 2000.0
     a_max_mm_s2: float = 30000.0
     axis_model: str = 'first_order'
-    #: rotor + screw inertia reflected to the nut's travel: J (2 pi / lead)^2 = 2e-3 kg m² at 20 mm lead
+    #: rotor + screw inertia reflected to the nut's travel: J (2 pi / lead)^2, J = 2e-3 kg m², lead 20 mm
     motor_mass_kg: float = 200.0
     #: nut, strut tube and a sixth of platform and spindle
     load_mass_kg: float = 30.0

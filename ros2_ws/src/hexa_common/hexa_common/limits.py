@@ -173,3 +173,4 @@ PLANT_LIMITS: dict[str, Limit] = {
     ),
     'fkp': Limit(str, help="FKP solver: tracking, newton, exact or 'module.path:ClassName'"),
 }
+SIM_LIMITS['fkp'] = PLANT_LIMITS['fkp']  # a run's field too (SimConfig.fkp), the same row

@@ -89,11 +89,14 @@ def cross_check(config) -> None:
         raise InputError(
             'T_s_s', config.T_s_s, f'the servo cycle must not exceed T_p_s = {config.T_p_s:g} s', ('T_p_s',)
         )
-    if config.servo == 'pid' and config.T_s_s > config.axis.tau_s:
+    # the first-order drive's own stability (the second order checks its sampled loop itself); a
+    # profile other than the paper's may drive it too
+    drives = config.servo == 'pid' or getattr(config, 'controller', 'paper') != 'paper'
+    if drives and config.axis.axis_model == 'first_order' and config.T_s_s > config.axis.tau_s:
         raise InputError(
             'T_s_s',
             config.T_s_s,
-            f'pid servo: must not exceed the axis time constant tau_s = '
+            f'velocity drive: must not exceed the axis time constant tau_s = '
             f'{config.axis.tau_s:g} s (the discrete loop would be unstable)',
             ('tau_s',),
         )

@@ -85,6 +85,7 @@ class SimConfig:
     tolerance_um: float = 10.0
     controller_machine: str | None = None  # the CNC's model (CAM IKP); None: the nominal machine
     controller: str = 'paper'  # the controller profile (hexa_cnc.controller): built-in name or YAML
+    fkp: str = 'tracking'  # the plant's FKP solver (hexa_plant.fkp.make_fkp_solver): built-in or module:Class
 
     def __post_init__(self):
         # Every field within hexa_eval.inputs.SIM_LIMITS (coerced to its declared type), the groups
@@ -246,8 +247,9 @@ def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
         start_position_mm=start_p,
         start_R=start_R,
         initial_lengths_mm=prep.table.length_mm[0],
-        servo_mode='ideal' if command_interface(law) == 'position' else 'pid',
+        command_interface=command_interface(law),
         axis=c.axis,
+        fkp=c.fkp,
     )
 
 

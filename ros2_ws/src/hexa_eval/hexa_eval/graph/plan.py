@@ -277,6 +277,8 @@ def node_plan(
         'T_p_s': c.T_p_s,
         'T_s_s': c.T_s_s,
         'servo': drive,
+        'command_interface': command_interface(law),
+        'fkp': c.fkp,
         'expected_readers': ((1 + JOINT_STATE_OBSERVERS) if shared_servo_input else JOINT_STATE_READERS)
         + (bag_dir is not None),
         'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),

@@ -71,7 +71,7 @@ def _params() -> dict[str, Param]:
         _param('T_s_ms', 'T_s_s', 1e3, 'ms'),
         _param('T_c_ms', 'T_c_s', 1e3, 'ms'),
     ]
-    names = ('feed_m_min', 'chord_mm', 'accel_max_mm_s2', 'tolerance_um', 'servo', 'controller', 'derivatives')
+    names = ('feed_m_min', 'chord_mm', 'accel_max_mm_s2', 'tolerance_um', 'servo', 'controller', 'fkp', 'derivatives')
     p += [_param(n) for n in names]
     for cls in (ErrorModel, PidGains, AxisLimits):
         p += [_param(f.name) for f in dataclasses.fields(cls)]
@@ -114,6 +114,7 @@ def config_params(c: SimConfig) -> dict[str, Any]:
         'seed': c.seed,
         'servo': c.servo,
         'controller': c.controller,
+        'fkp': c.fkp,
         'derivatives': c.derivatives,
         'T_c_ms': _ms(c.T_c_s),
         'chord_mm': c.chord_mm,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from hexa_common.exceptions import HexaError
 
-__all__ = ['DigitizationError', 'FollowerError', 'InterpolationError', 'ServoError']
+__all__ = ['ControllerAbort', 'DigitizationError', 'FollowerError', 'InterpolationError', 'ServoError']
 
 
 class InterpolationError(HexaError, ValueError):
@@ -25,3 +25,20 @@ class FollowerError(HexaError, ValueError):
 
 class ServoError(HexaError, ValueError):
     """Bad servo parameter or input; the message is one line 'module: field: what'."""
+
+
+class ControllerAbort(Exception):
+    """The controller stopped the run (SEAM.md §3): a result, not bad input (NOT a HexaError).
+
+    ``code``: 'following_error' (``message`` in LinuxCNC's own words, joints numbered from 0:
+    'joint 2 following error'), 'PATH_TOLERANCE_VIOLATED', 'GOAL_TOLERANCE_VIOLATED'; ``axis``:
+    0-based index. The runner adds the tick and time.
+    """
+
+    def __init__(self, code: str, message: str, *, axis: int | None = None, value_mm=None, limit_mm=None):
+        super().__init__(message)
+        self.code = code
+        self.message = message
+        self.axis = axis
+        self.value_mm = value_mm
+        self.limit_mm = limit_mm

@@ -1,0 +1,619 @@
+"""A session of the real LinuxCNC 2.9: start it headless, run one program, stream its joint commands.
+
+    with LinuxcncSession(machine, T_s_s=0.001, home_position_mm=start) as session:   # start + ready
+        session.prepare()                            # estop off, machine on, home all, auto mode
+        for index, joints_mm in session.run(program_path):    # batches while the program runs
+            ...                                      # index (n,) servo periods, joints_mm (n, 6) leg lengths
+
+LinuxCNC's servo time of a sample is ``index * T_s`` (index counted by HAL's sampler, one per
+servo period, from the sample at which the run was started). The program has ended when
+LinuxCNC's interpreter is idle again (program_status IDLE), and every sample up to that moment
+has been read. An error on LinuxCNC's error channel while the program runs ends it: a following
+error, a kinematics error or a joint soft limit is a :class:`hexa_cnc.exceptions.ControllerAbort`
+with LinuxCNC's own message; LinuxCNC stopping by itself is a LinuxcncError.
+
+How it runs, and what it leaves (nothing):
+
+- ``rtapi_app`` refuses to run as root: when the caller is root the whole of LinuxCNC (the
+  ``linuxcnc`` script and ``halsampler``) runs as the system user ``hexa-rtapi`` (created with
+  ``useradd --system`` on first use when absent); a non-root caller runs it as itself.
+- Command and status go through the ``linuxcnc`` Python module (NML shared memory; the module is
+  loaded by file path from the system's dist-packages), in a child process (nml_driver: the module
+  keeps a shared-memory segment attached for as long as the process that used it lives). The NML file written for the session is
+  LinuxCNC's own without its ``TCP=5005`` option, so ``linuxcncsvr`` listens on no port, and the
+  display is hexa's script (no linuxcncrsh, which would listen on 0.0.0.0:5007).
+- LinuxCNC takes the global lock ``/tmp/linuxcnc.lock`` and fixed shared-memory keys: one LinuxCNC
+  per machine. A session refuses to start while the lock exists (the ``linuxcnc`` script would
+  otherwise kill the other instance's processes by name).
+- Closing asks the display to exit (LinuxCNC's own orderly shutdown), then ends by PID (SIGTERM,
+  then SIGKILL) what of the session is still alive, removes the SysV shared-memory segments and
+  semaphores, the /dev/shm entries and the lock file that appeared with the session and belong to
+  its user, and the session's directory. A crash of LinuxCNC, an exception or Ctrl-C in the caller
+  all end in the same close; if the calling process dies, the display sees it and shuts LinuxCNC down.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import pwd
+import queue
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hexa_cnc.exceptions import ControllerAbort
+from hexa_cnc.linuxcnc_real.config import N_JOINTS, RUN_MARKER, WrittenConfig, write_config
+from hexa_cnc.linuxcnc_real.errors import LinuxcncError
+
+LINUXCNC = Path('/usr/bin/linuxcnc')
+HALSAMPLER = Path('/usr/bin/halsampler')
+HALCMD = Path('/usr/bin/halcmd')
+STDBUF = Path('/usr/bin/stdbuf')
+LINUXCNC_MODULE = Path('/usr/lib/python3/dist-packages/linuxcnc.cpython-311-x86_64-linux-gnu.so')
+SYSTEM_NML = Path('/usr/share/linuxcnc/linuxcnc.nml')
+LOCK_FILE = Path('/tmp/linuxcnc.lock')
+RTAPI_USER = 'hexa-rtapi'
+READY_TIMEOUT_S = 60.0
+COMMAND_TIMEOUT_S = 10.0
+SHUTDOWN_TIMEOUT_S = 20.0
+KILL_GRACE_S = 3.0
+#: After the interpreter is idle, samples still in the sampler FIFO are read for at most this long.
+DRAIN_TIMEOUT_S = 2.0
+#: Process names of a LinuxCNC session (what may be left running after a crash).
+SESSION_PROCESSES = ('rtapi_app', 'linuxcncsvr', 'milltask', 'io', 'halcmd', 'halsampler', 'linuxcnc', 'inihal')
+
+_FOLLOWING = re.compile(r'joint (\d+) following error')
+_SOFT_LIMIT = re.compile(r'Exceeded (?:POSITIVE|NEGATIVE) soft limit \(([-+0-9.eE]+)\) on joint (\d+)')
+_KINEMATICS = re.compile(r'kinematics', re.IGNORECASE)
+
+
+def linuxcnc_available() -> str | None:
+    """None when the real LinuxCNC can run here, else one line saying why not."""
+    for path in (LINUXCNC, HALSAMPLER, LINUXCNC_MODULE):
+        if not path.exists():
+            return f'{path} is absent (install linuxcnc-uspace)'
+    return None
+
+
+def abort_from_message(text: str) -> ControllerAbort:
+    """LinuxCNC's error text as a ControllerAbort (SEAM.md §3), joints numbered from 0 as LinuxCNC does."""
+    m = _FOLLOWING.search(text)
+    if m:
+        return ControllerAbort('following_error', text, axis=int(m.group(1)))
+    m = _SOFT_LIMIT.search(text)
+    if m:
+        return ControllerAbort('joint_limit', text, axis=int(m.group(2)), limit_mm=float(m.group(1)))
+    if _KINEMATICS.search(text):
+        return ControllerAbort('kinematics_error', text)
+    return ControllerAbort('linuxcnc_error', text)
+
+
+# ----------------------------------------------------------------------------------- system snapshot
+
+
+def _sysv(kind: str) -> dict[int, int]:
+    """{id: uid} of the SysV shared-memory segments ('shm') or semaphore sets ('sem')."""
+    out = {}
+    with open(f'/proc/sysvipc/{kind}') as f:
+        header = f.readline().split()
+        ident, uid = header.index('shmid' if kind == 'shm' else 'semid'), header.index('uid')
+        for line in f:
+            cols = line.split()
+            if cols:
+                out[int(cols[ident])] = int(cols[uid])
+    return out
+
+
+def listening_sockets() -> set[tuple[str, str]]:
+    """(protocol, local address:port) of every listening TCP socket and bound UDP socket."""
+    out = set()
+    for proto, listen_state in (('tcp', '0A'), ('tcp6', '0A'), ('udp', '07'), ('udp6', '07')):
+        with contextlib.suppress(OSError), open(f'/proc/net/{proto}') as f:
+            next(f)
+            for line in f:
+                cols = line.split()
+                if cols[3] == listen_state:
+                    out.add((proto, cols[1]))
+    return out
+
+
+def _proc_info(pid: int) -> tuple[str, float, int] | None:
+    """(name, start time in clock ticks, real uid) of a live process, None when gone or a zombie."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return None
+    uid = int(next(line for line in status.splitlines() if line.startswith('Uid:')).split()[1])
+    name = stat[stat.index('(') + 1 : stat.rindex(')')]
+    rest = stat[stat.rindex(')') + 2 :].split()
+    if rest[0] == 'Z':
+        return None
+    return name, float(rest[19]), uid
+
+
+def session_processes() -> dict[int, tuple[str, float, int]]:
+    """Live processes whose name is one of LinuxCNC's: {pid: (name, start ticks, real uid)}."""
+    out = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            info = _proc_info(int(entry))
+            if info and info[0] in SESSION_PROCESSES:
+                out[int(entry)] = info
+    return out
+
+
+@dataclass
+class Snapshot:
+    """What exists of LinuxCNC's kind on the machine at one moment (before a session, after it)."""
+
+    shm: dict[int, int]
+    sem: dict[int, int]
+    dev_shm: set[str]
+    sockets: set[tuple[str, str]]
+    processes: dict[int, tuple[str, float, int]]
+    lock: bool
+
+    @classmethod
+    def take(cls) -> 'Snapshot':
+        return cls(
+            _sysv('shm'),
+            _sysv('sem'),
+            set(os.listdir('/dev/shm')),
+            listening_sockets(),
+            session_processes(),
+            LOCK_FILE.exists(),
+        )
+
+    def left_by(self, later: 'Snapshot') -> dict:
+        """What ``later`` holds that this snapshot did not: the leftovers of what ran in between."""
+        return {
+            'shm': sorted(set(later.shm) - set(self.shm)),
+            'sem': sorted(set(later.sem) - set(self.sem)),
+            'dev_shm': sorted(later.dev_shm - self.dev_shm),
+            'sockets': sorted(later.sockets - self.sockets),
+            'processes': sorted(
+                pid for pid, info in later.processes.items() if self.processes.get(pid, (None, None))[1] != info[1]
+            ),
+            'lock': later.lock and not self.lock,
+        }
+
+
+# ----------------------------------------------------------------------------------------- the session
+
+
+def _rtapi_account() -> tuple[int, int, str]:
+    """(uid, gid, home-less name) LinuxCNC runs as: the caller when not root, else hexa-rtapi."""
+    if os.geteuid() != 0:
+        entry = pwd.getpwuid(os.geteuid())
+        return entry.pw_uid, entry.pw_gid, entry.pw_name
+    try:
+        entry = pwd.getpwnam(RTAPI_USER)
+    except KeyError:
+        subprocess.run(
+            ['useradd', '--system', '--no-create-home', '--home-dir', '/nonexistent', '--shell', '/usr/sbin/nologin']
+            + [RTAPI_USER],
+            check=True,
+            capture_output=True,
+        )
+        entry = pwd.getpwnam(RTAPI_USER)
+    return entry.pw_uid, entry.pw_gid, entry.pw_name
+
+
+@dataclass
+class Timings:
+    started_s: float = 0.0  # monotonic time of start()
+    ready_s: float | None = None  # LinuxCNC up (display started, status valid)
+    prepared_s: float | None = None  # homed, auto mode: ready to run
+    run_started_s: float | None = None
+    run_ended_s: float | None = None
+    closed_s: float | None = None
+
+
+@dataclass
+class RunResult:
+    """The whole joint stream of one program run."""
+
+    index: np.ndarray  # (n,) servo periods since the run started (0, 1, ...)
+    joints_mm: np.ndarray  # (n, 6)
+    T_s_s: float
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.index * self.T_s_s
+
+
+class LinuxcncSession:
+    """One headless LinuxCNC for one believed machine; a context manager (see the module docstring)."""
+
+    def __init__(
+        self,
+        machine,
+        *,
+        T_s_s: float,
+        home_position_mm,
+        home_rotation=None,
+        profile: dict | None = None,
+        keep_directory: bool = False,
+    ):
+        problem = linuxcnc_available()
+        if problem:
+            raise LinuxcncError(f'linuxcnc-real: {problem}')
+        self.machine = machine
+        self.T_s_s = float(T_s_s)
+        self._home = (home_position_mm, home_rotation)
+        self._profile = profile
+        self._keep = keep_directory
+        self.timings = Timings()
+        self.config: WrittenConfig | None = None
+        self.before: Snapshot | None = None
+        self.leftovers: dict | None = None
+        self._proc: subprocess.Popen | None = None
+        self._sampler: subprocess.Popen | None = None
+        self._samples: queue.Queue = queue.Queue()
+        self._reader: threading.Thread | None = None
+        self._last_index = -1
+        self._tracked: dict[int, tuple[str, float, int]] = {}
+        self._driver: subprocess.Popen | None = None
+        self._closed = False
+        self._uid = self._gid = None
+
+    # -- life cycle -----------------------------------------------------------------------------
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    @property
+    def directory(self) -> Path | None:
+        return self.config.directory if self.config else None
+
+    @property
+    def linuxcnc_pid(self) -> int | None:
+        return self._proc.pid if self._proc else None
+
+    def start(self):
+        """Write the configuration, start LinuxCNC as the unprivileged user, wait until it is up and
+        the joint stream flows."""
+        self.timings.started_s = time.monotonic()
+        if LOCK_FILE.exists():
+            raise LinuxcncError(
+                f'linuxcnc-real: {LOCK_FILE} exists: another LinuxCNC is running on this machine (one at a time)'
+            )
+        self.before = Snapshot.take()
+        try:
+            self._start()
+        except BaseException:
+            self.close()
+            raise
+
+    def _start(self):
+        uid, gid, _ = _rtapi_account()
+        self._uid, self._gid = uid, gid
+        directory = Path(tempfile.mkdtemp(prefix='hexa-linuxcnc-'))
+        os.chmod(directory, 0o755)
+        position, rotation = self._home
+        self.config = write_config(
+            directory,
+            self.machine,
+            T_s_s=self.T_s_s,
+            home_position_mm=position,
+            home_rotation=rotation,
+            profile=self._profile,
+            owner_pid=os.getpid(),
+        )
+        nml = directory / 'hexa.nml'
+        nml.write_text(SYSTEM_NML.read_text().replace(' TCP=5005', ''))
+        ini = self.config.ini_path
+        ini.write_text(ini.read_text().replace('[EMC]\n', f'[EMC]\nNML_FILE = {nml}\n', 1))
+        for path in [directory, *directory.iterdir()]:
+            os.chown(path, uid, gid)
+        env = {
+            'PATH': '/usr/bin:/bin:/usr/sbin:/sbin',
+            'HOME': str(directory),  # LinuxCNC's print files and its tool table mmap (.tool.mmap) live here
+            'LANG': 'C',
+        }
+        self._env = env
+        log = open(directory / 'linuxcnc.log', 'wb')
+        self._proc = subprocess.Popen(
+            [str(LINUXCNC), str(ini)],
+            cwd=directory,
+            env=env,
+            user=uid,
+            group=gid,
+            extra_groups=[],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        log.close()
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        while not self.config.ready_path.exists():
+            self._track()
+            if self._proc.poll() is not None:
+                raise LinuxcncError(f'linuxcnc-real: LinuxCNC exited while starting: {self._log_tail()}')
+            if time.monotonic() > deadline:
+                raise LinuxcncError(f'linuxcnc-real: LinuxCNC not up after {READY_TIMEOUT_S:g} s: {self._log_tail()}')
+            time.sleep(0.02)
+        self._track()
+        # Command and status in a child process (nml_driver: why), with LinuxCNC's HOME (its tool mmap).
+        self._driver = subprocess.Popen(
+            [sys.executable, '-m', 'hexa_cnc.linuxcnc_real.nml_driver', str(nml), str(LINUXCNC_MODULE)],
+            cwd=directory,
+            env={**os.environ, 'HOME': str(directory)},
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=open(directory / 'nml_driver.log', 'wb'),
+            start_new_session=True,
+        )
+        self._ask('ready', timeout_s=max(1.0, deadline - time.monotonic()))
+        self._sampler = subprocess.Popen(
+            # line-buffered (stdbuf): each servo period's line is readable as soon as halsampler has it
+            [str(STDBUF), '-oL', str(HALSAMPLER), '-c', '0', '-t'],
+            cwd=directory,
+            env=env,
+            user=uid,
+            group=gid,
+            extra_groups=[],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=open(directory / 'halsampler.log', 'wb'),
+            start_new_session=True,
+        )
+        self._reader = threading.Thread(target=self._read_samples, name='halsampler-reader', daemon=True)
+        self._reader.start()
+        while self._last_index < 0:
+            if self._sampler.poll() is not None:
+                raise LinuxcncError(f'linuxcnc-real: halsampler exited: {self._log_tail("halsampler.log")}')
+            if time.monotonic() > deadline:
+                raise LinuxcncError('linuxcnc-real: no joint sample from halsampler')
+            time.sleep(0.005)
+        self._track()
+        self.timings.ready_s = time.monotonic()
+
+    def _read_samples(self):
+        """halsampler's lines ('index j0 ... j5 marker') to the queue, in batches of what arrived together;
+        None at its end."""
+        fd = self._sampler.stdout.fileno()
+        pending = b''
+        while True:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            pending += chunk
+            lines = pending.split(b'\n')
+            pending = lines.pop()
+            rows = [line.split() for line in lines]
+            rows = [r for r in rows if len(r) == N_JOINTS + 2]
+            if rows:
+                index = np.array([int(r[0]) for r in rows], dtype=np.int64)
+                joints = np.array([[float(c) for c in r[1 : N_JOINTS + 1]] for r in rows])
+                marker = np.array([r[N_JOINTS + 1] == b'1' for r in rows])
+                self._last_index = int(index[-1])
+                self._samples.put((index, joints, marker))
+        self._samples.put(None)
+
+    def _track(self):
+        """Remember every LinuxCNC process that appeared since the session started (by PID and start
+        time, so that close ends exactly these)."""
+        for pid, info in session_processes().items():
+            if info[2] == self._uid and self.before.processes.get(pid, (None, None))[1] != info[1]:
+                self._tracked.setdefault(pid, info)
+
+    def _log_tail(self, name='linuxcnc.log', lines=3) -> str:
+        try:
+            text = (self.config.directory / name).read_text(errors='replace').strip().splitlines()
+        except (OSError, AttributeError):
+            return '(no log)'
+        return ' | '.join(text[-lines:]) or '(empty log)'
+
+    # -- commands ---------------------------------------------------------------------------------
+
+    def _ask(self, op: str, **args) -> dict:
+        """One request to the NML driver; a LinuxCNC error becomes a ControllerAbort."""
+        if self._proc.poll() is not None:
+            raise LinuxcncError(f'linuxcnc-real: LinuxCNC stopped ({op}): {self._log_tail()}')
+        try:
+            self._driver.stdin.write((json.dumps({'op': op, **args}) + '\n').encode())
+            self._driver.stdin.flush()
+            line = self._driver.stdout.readline()
+        except OSError:
+            line = b''
+        if not line:
+            raise LinuxcncError(f'linuxcnc-real: the NML driver ended ({op}): {self._log_tail("nml_driver.log")}')
+        reply = json.loads(line)
+        if 'error' in reply:
+            raise abort_from_message(reply['error'])
+        if 'fail' in reply:
+            raise LinuxcncError(f'linuxcnc-real: {op}: {reply["fail"]}')
+        return reply
+
+    def prepare(self):
+        """Estop off, machine on, home every joint (where the machine stands: the program's start),
+        auto mode. Afterwards the session is ready to run."""
+        self._ask('prepare', timeout_s=COMMAND_TIMEOUT_S)
+        self.timings.prepared_s = time.monotonic()
+
+    def _halcmd(self, *args):
+        done = subprocess.run(
+            [str(HALCMD), *args],
+            env=self._env,
+            user=self._uid,
+            group=self._gid,
+            extra_groups=[],
+            capture_output=True,
+            timeout=COMMAND_TIMEOUT_S,
+        )
+        if done.returncode:
+            raise LinuxcncError(f'linuxcnc-real: halcmd {" ".join(args)}: {done.stderr.decode(errors="replace").strip()}')
+
+    def run(self, program, *, timeout_s: float = 3600.0):
+        """Run ``program`` (a G-code file); yields (index (n,), joints_mm (n, 6)) batches as LinuxCNC
+        produces them, index 0 being the first servo period after the run marker went up (just before
+        the run command); ends with the last servo period before the marker went down (just after the
+        interpreter was idle again). Raises ControllerAbort on a LinuxCNC error, LinuxcncError when
+        LinuxCNC stops."""
+        program = Path(program).resolve()
+        os.chmod(program, 0o644)
+        self._ask('open', path=str(program))
+        self._halcmd('sets', RUN_MARKER, '1')
+        self._ask('run')
+        self.timings.run_started_s = time.monotonic()
+        deadline = time.monotonic() + timeout_s
+        origin = None  # index of the first marked sample
+        started = lowered = False
+        drain_deadline = None
+        while True:
+            with contextlib.suppress(queue.Empty):
+                while True:
+                    item = self._samples.get(timeout=0.002)
+                    if item is None:
+                        raise LinuxcncError(f'linuxcnc-real: the joint stream ended: {self._log_tail()}')
+                    index, joints, marker = item
+                    if origin is None:
+                        if not marker.any():
+                            continue  # the machine at rest before the run: not part of it
+                        first = int(np.argmax(marker))
+                        origin = int(index[first])
+                        index, joints, marker = index[first:], joints[first:], marker[first:]
+                    if not marker.all():  # the marker went down: the run is over
+                        last = int(np.argmin(marker))
+                        if last:
+                            yield index[:last] - origin, joints[:last]
+                        self.timings.run_ended_s = time.monotonic()
+                        return
+                    yield index - origin, joints
+                    if self._samples.empty():
+                        break
+            if not lowered:
+                running = not self._ask('poll')['idle']
+                started = started or running
+                # IDLE again after it ran (or a program so short that it ran between two polls)
+                if (started and not running) or (not started and time.monotonic() - self.timings.run_started_s > 1.0):
+                    self._halcmd('sets', RUN_MARKER, '0')
+                    lowered = True
+                    drain_deadline = time.monotonic() + DRAIN_TIMEOUT_S
+            elif time.monotonic() > drain_deadline:
+                raise LinuxcncError('linuxcnc-real: the joint stream stalled after the end of the program')
+            if time.monotonic() > deadline:
+                raise LinuxcncError(f'linuxcnc-real: the program did not end within {timeout_s:g} s')
+
+    def run_all(self, program, **kwargs) -> RunResult:
+        """run() collected: the whole joint stream; checks that it has one sample per servo period."""
+        parts = list(self.run(program, **kwargs))
+        index = np.concatenate([p[0] for p in parts])
+        joints = np.concatenate([p[1] for p in parts])
+        gaps = np.flatnonzero(np.diff(index) != 1)
+        if index.size == 0 or index[0] != 0 or gaps.size:
+            where = f'after sample {index[gaps[0]]}' if gaps.size else 'at the start'
+            raise LinuxcncError(f'linuxcnc-real: the joint stream misses servo periods ({where})')
+        return RunResult(index, joints, self.T_s_s)
+
+    # -- the end ----------------------------------------------------------------------------------
+
+    def close(self):
+        """Stop LinuxCNC and leave nothing of the session behind (see the module docstring). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._shutdown()
+        finally:
+            if self.before is not None:
+                self._clean_ipc()
+                if self.config is not None and not self._keep:
+                    shutil.rmtree(self.config.directory, ignore_errors=True)
+                self.leftovers = self.before.left_by(Snapshot.take())
+            self.timings.closed_s = time.monotonic()
+
+    def _shutdown(self):
+        if self._proc is not None:
+            self._track()
+        if self.config is not None:
+            with contextlib.suppress(OSError):
+                self.config.stop_path.touch()  # the display exits: LinuxCNC's own orderly shutdown
+        if self._driver is not None:
+            with contextlib.suppress(OSError):
+                self._driver.stdin.close()  # the driver ends at the end of its input
+            try:
+                self._driver.wait(timeout=KILL_GRACE_S)
+            except subprocess.TimeoutExpired:
+                _end(self._driver)
+            with contextlib.suppress(OSError):
+                self._driver.stdout.close()
+        if self._sampler is not None:
+            _end(self._sampler)
+        if self._proc is not None:
+            try:
+                self._proc.wait(timeout=SHUTDOWN_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                _end(self._proc)
+        if self._reader is not None:
+            self._reader.join(timeout=KILL_GRACE_S)
+        # Whatever of the session outlived LinuxCNC's shutdown (its processes after a crash), by PID.
+        for pid, info in self._tracked.items():
+            _end_pid(pid, info)
+
+    def _clean_ipc(self):
+        uid = self._uid
+        if uid is None:
+            return
+        for kind, flag in (('shm', '-m'), ('sem', '-s')):
+            new = {i for i, owner in _sysv(kind).items() if owner == uid and i not in getattr(self.before, kind)}
+            for ident in sorted(new):
+                subprocess.run(['ipcrm', flag, str(ident)], capture_output=True)
+        for name in set(os.listdir('/dev/shm')) - self.before.dev_shm:
+            path = Path('/dev/shm') / name
+            with contextlib.suppress(OSError):
+                if path.stat().st_uid == uid:
+                    path.unlink()
+        with contextlib.suppress(OSError):
+            if not self.before.lock and LOCK_FILE.exists() and LOCK_FILE.stat().st_uid == uid:
+                LOCK_FILE.unlink()
+
+
+def _end(proc: subprocess.Popen):
+    """SIGTERM, then SIGKILL, to a child started by the session (and its own process group)."""
+    if proc.poll() is not None:
+        return
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=KILL_GRACE_S)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def _end_pid(pid: int, info: tuple[str, float, int]):
+    """SIGTERM, then SIGKILL, to one process of the session, if it is still that process."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        now = _proc_info(pid)
+        if now is None or now[1] != info[1]:
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, sig)
+        deadline = time.monotonic() + KILL_GRACE_S
+        while time.monotonic() < deadline:
+            now = _proc_info(pid)
+            if now is None or now[1] != info[1]:
+                return
+            time.sleep(0.02)

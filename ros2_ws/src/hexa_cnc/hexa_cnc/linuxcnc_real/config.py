@@ -89,7 +89,7 @@ class WrittenConfig:
 
 
 def genhexkins_abc_deg(rotation) -> np.ndarray:
-    """genhexkins' A, B, C (degrees) of a rotation: R = Rz(C) Ry(B) Rx(A) (roll, pitch, yaw about the
+    """Genhexkins' A, B, C (degrees) of a rotation: R = Rz(C) Ry(B) Rx(A) (roll, pitch, yaw about the
     base axes, LinuxCNC's pmRpyMatConvert), B in [-90, 90]."""
     R = rotation_matrices(rotation)[0]
     b = math.asin(max(-1.0, min(1.0, -R[2, 0])))

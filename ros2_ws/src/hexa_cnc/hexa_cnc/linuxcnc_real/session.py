@@ -19,9 +19,10 @@ How it runs, and what it leaves (nothing):
   ``useradd --system`` on first use when absent); a non-root caller runs it as itself.
 - Command and status go through the ``linuxcnc`` Python module (NML shared memory; the module is
   loaded by file path from the system's dist-packages), in a child process (nml_driver: the module
-  keeps a shared-memory segment attached for as long as the process that used it lives). The NML file written for the session is
-  LinuxCNC's own without its ``TCP=5005`` option, so ``linuxcncsvr`` listens on no port, and the
-  display is hexa's script (no linuxcncrsh, which would listen on 0.0.0.0:5007).
+  keeps a shared-memory segment attached for as long as the process that used it lives). The NML
+  file written for the session is LinuxCNC's own without its ``TCP=5005`` option, so
+  ``linuxcncsvr`` listens on no port, and the display is hexa's script (no linuxcncrsh, which
+  would listen on 0.0.0.0:5007).
 - LinuxCNC takes the global lock ``/tmp/linuxcnc.lock`` and fixed shared-memory keys: one LinuxCNC
   per machine. A session refuses to start while the lock exists (the ``linuxcnc`` script would
   otherwise kill the other instance's processes by name).
@@ -66,10 +67,14 @@ LOCK_FILE = Path('/tmp/linuxcnc.lock')
 RTAPI_USER = 'hexa-rtapi'
 READY_TIMEOUT_S = 60.0
 COMMAND_TIMEOUT_S = 10.0
-SHUTDOWN_TIMEOUT_S = 20.0
+SHUTDOWN_TIMEOUT_S = 15.0
 KILL_GRACE_S = 3.0
 #: After the interpreter is idle, samples still in the sampler FIFO are read for at most this long.
 DRAIN_TIMEOUT_S = 2.0
+#: No joint sample for this long while a program runs: LinuxCNC's motion has stopped (a crash).
+STALL_TIMEOUT_S = 1.0
+#: LinuxCNC's shutdown after a crash may wait on a realtime that is gone: it gets this long.
+CRASHED_SHUTDOWN_TIMEOUT_S = 3.0
 #: Process names of a LinuxCNC session (what may be left running after a crash).
 SESSION_PROCESSES = ('rtapi_app', 'linuxcncsvr', 'milltask', 'io', 'halcmd', 'halsampler', 'linuxcnc', 'inihal')
 
@@ -115,8 +120,8 @@ def _sysv(kind: str) -> dict[int, int]:
     return out
 
 
-def listening_sockets() -> set[tuple[str, str]]:
-    """(protocol, local address:port) of every listening TCP socket and bound UDP socket."""
+def listening_sockets() -> set[tuple[str, str, int, int]]:
+    """(protocol, local address:port, uid, inode) of every listening TCP and bound UDP socket."""
     out = set()
     for proto, listen_state in (('tcp', '0A'), ('tcp6', '0A'), ('udp', '07'), ('udp6', '07')):
         with contextlib.suppress(OSError), open(f'/proc/net/{proto}') as f:
@@ -124,7 +129,20 @@ def listening_sockets() -> set[tuple[str, str]]:
             for line in f:
                 cols = line.split()
                 if cols[3] == listen_state:
-                    out.add((proto, cols[1]))
+                    out.add((proto, cols[1], int(cols[7]), int(cols[9])))
+    return out
+
+
+def socket_inodes(pids) -> set[int]:
+    """Inodes of the sockets the processes ``pids`` hold open."""
+    out = set()
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            for fd in os.listdir(f'/proc/{pid}/fd'):
+                with contextlib.suppress(OSError):
+                    target = os.readlink(f'/proc/{pid}/fd/{fd}')
+                    if target.startswith('socket:['):
+                        out.add(int(target[8:-1]))
     return out
 
 
@@ -154,37 +172,42 @@ def session_processes() -> dict[int, tuple[str, float, int]]:
     return out
 
 
+def _dev_shm() -> dict[str, int]:
+    out = {}
+    for name in os.listdir('/dev/shm'):
+        with contextlib.suppress(OSError):
+            out[name] = os.stat(f'/dev/shm/{name}').st_uid
+    return out
+
+
 @dataclass
 class Snapshot:
     """What exists of LinuxCNC's kind on the machine at one moment (before a session, after it)."""
 
-    shm: dict[int, int]
+    shm: dict[int, int]  # id -> owner uid
     sem: dict[int, int]
-    dev_shm: set[str]
-    sockets: set[tuple[str, str]]
+    dev_shm: dict[str, int]  # name -> owner uid
+    sockets: set[tuple[str, str, int, int]]
     processes: dict[int, tuple[str, float, int]]
     lock: bool
 
     @classmethod
     def take(cls) -> 'Snapshot':
-        return cls(
-            _sysv('shm'),
-            _sysv('sem'),
-            set(os.listdir('/dev/shm')),
-            listening_sockets(),
-            session_processes(),
-            LOCK_FILE.exists(),
-        )
+        return cls(_sysv('shm'), _sysv('sem'), _dev_shm(), listening_sockets(), session_processes(), LOCK_FILE.exists())
 
-    def left_by(self, later: 'Snapshot') -> dict:
-        """What ``later`` holds that this snapshot did not: the leftovers of what ran in between."""
+    def left_by(self, later: 'Snapshot', uid: int) -> dict:
+        """What ``later`` holds that this snapshot did not and that belongs to ``uid`` (the user LinuxCNC
+        ran as; its rtapi_app runs as root: any new one counts): the leftovers of a session. Other
+        users' processes (other programs on the machine) are not a session's."""
         return {
-            'shm': sorted(set(later.shm) - set(self.shm)),
-            'sem': sorted(set(later.sem) - set(self.sem)),
-            'dev_shm': sorted(later.dev_shm - self.dev_shm),
-            'sockets': sorted(later.sockets - self.sockets),
+            'shm': sorted(i for i, u in later.shm.items() if u == uid and i not in self.shm),
+            'sem': sorted(i for i, u in later.sem.items() if u == uid and i not in self.sem),
+            'dev_shm': sorted(n for n, u in later.dev_shm.items() if u == uid and n not in self.dev_shm),
+            'sockets': sorted(s for s in later.sockets - self.sockets if s[2] == uid),
             'processes': sorted(
-                pid for pid, info in later.processes.items() if self.processes.get(pid, (None, None))[1] != info[1]
+                pid
+                for pid, info in later.processes.items()
+                if (info[2] == uid or info[0] == 'rtapi_app') and self.processes.get(pid, (None, None))[1] != info[1]
             ),
             'lock': later.lock and not self.lock,
         }
@@ -269,6 +292,7 @@ class LinuxcncSession:
         self._driver: subprocess.Popen | None = None
         self._closed = False
         self._uid = self._gid = None
+        self._crashed = False
 
     # -- life cycle -----------------------------------------------------------------------------
 
@@ -287,6 +311,15 @@ class LinuxcncSession:
     @property
     def linuxcnc_pid(self) -> int | None:
         return self._proc.pid if self._proc else None
+
+    def processes(self) -> dict[int, tuple[str, float, int]]:
+        """The session's processes seen so far (LinuxCNC's, halsampler, the NML driver): {pid: info}."""
+        self._track()
+        out = dict(self._tracked)
+        for child in (self._driver, self._sampler, self._proc):
+            if child is not None and _proc_info(child.pid):
+                out[child.pid] = _proc_info(child.pid)
+        return out
 
     def start(self):
         """Write the configuration, start LinuxCNC as the unprivileged user, wait until it is up and
@@ -389,7 +422,7 @@ class LinuxcncSession:
         self.timings.ready_s = time.monotonic()
 
     def _read_samples(self):
-        """halsampler's lines ('index j0 ... j5 marker') to the queue, in batches of what arrived together;
+        """Halsampler's lines ('index j0 ... j5 marker') to the queue, in batches of what arrived together;
         None at its end."""
         fd = self._sampler.stdout.fileno()
         pending = b''
@@ -414,7 +447,9 @@ class LinuxcncSession:
         """Remember every LinuxCNC process that appeared since the session started (by PID and start
         time, so that close ends exactly these)."""
         for pid, info in session_processes().items():
-            if info[2] == self._uid and self.before.processes.get(pid, (None, None))[1] != info[1]:
+            # rtapi_app is setuid root: any new one is this session's (one LinuxCNC at a time: the lock)
+            mine = info[2] == self._uid or info[0] == 'rtapi_app'
+            if mine and self.before.processes.get(pid, (None, None))[1] != info[1]:
                 self._tracked.setdefault(pid, info)
 
     def _log_tail(self, name='linuxcnc.log', lines=3) -> str:
@@ -462,7 +497,9 @@ class LinuxcncSession:
             timeout=COMMAND_TIMEOUT_S,
         )
         if done.returncode:
-            raise LinuxcncError(f'linuxcnc-real: halcmd {" ".join(args)}: {done.stderr.decode(errors="replace").strip()}')
+            raise LinuxcncError(
+                f'linuxcnc-real: halcmd {" ".join(args)}: {done.stderr.decode(errors="replace").strip()}'
+            )
 
     def run(self, program, *, timeout_s: float = 3600.0):
         """Run ``program`` (a G-code file); yields (index (n,), joints_mm (n, 6)) batches as LinuxCNC
@@ -480,10 +517,12 @@ class LinuxcncSession:
         origin = None  # index of the first marked sample
         started = lowered = False
         drain_deadline = None
+        last_sample_s = time.monotonic()
         while True:
             with contextlib.suppress(queue.Empty):
                 while True:
                     item = self._samples.get(timeout=0.002)
+                    last_sample_s = time.monotonic()
                     if item is None:
                         raise LinuxcncError(f'linuxcnc-real: the joint stream ended: {self._log_tail()}')
                     index, joints, marker = item
@@ -512,6 +551,13 @@ class LinuxcncSession:
                     drain_deadline = time.monotonic() + DRAIN_TIMEOUT_S
             elif time.monotonic() > drain_deadline:
                 raise LinuxcncError('linuxcnc-real: the joint stream stalled after the end of the program')
+            if time.monotonic() - last_sample_s > STALL_TIMEOUT_S:
+                self._crashed = True
+                gone = sorted({info[0] for pid, info in self._tracked.items() if not _alive(pid, info)})
+                raise LinuxcncError(
+                    f'linuxcnc-real: no joint sample for {STALL_TIMEOUT_S:g} s: LinuxCNC stopped '
+                    f'(gone: {", ".join(gone) or "none"})'
+                )
             if time.monotonic() > deadline:
                 raise LinuxcncError(f'linuxcnc-real: the program did not end within {timeout_s:g} s')
 
@@ -540,7 +586,8 @@ class LinuxcncSession:
                 self._clean_ipc()
                 if self.config is not None and not self._keep:
                     shutil.rmtree(self.config.directory, ignore_errors=True)
-                self.leftovers = self.before.left_by(Snapshot.take())
+                if self._uid is not None:
+                    self.leftovers = self.before.left_by(Snapshot.take(), self._uid)
             self.timings.closed_s = time.monotonic()
 
     def _shutdown(self):
@@ -562,7 +609,7 @@ class LinuxcncSession:
             _end(self._sampler)
         if self._proc is not None:
             try:
-                self._proc.wait(timeout=SHUTDOWN_TIMEOUT_S)
+                self._proc.wait(timeout=CRASHED_SHUTDOWN_TIMEOUT_S if self._crashed else SHUTDOWN_TIMEOUT_S)
             except subprocess.TimeoutExpired:
                 _end(self._proc)
         if self._reader is not None:
@@ -579,7 +626,7 @@ class LinuxcncSession:
             new = {i for i, owner in _sysv(kind).items() if owner == uid and i not in getattr(self.before, kind)}
             for ident in sorted(new):
                 subprocess.run(['ipcrm', flag, str(ident)], capture_output=True)
-        for name in set(os.listdir('/dev/shm')) - self.before.dev_shm:
+        for name in set(os.listdir('/dev/shm')) - set(self.before.dev_shm):
             path = Path('/dev/shm') / name
             with contextlib.suppress(OSError):
                 if path.stat().st_uid == uid:
@@ -603,17 +650,20 @@ def _end(proc: subprocess.Popen):
             continue
 
 
+def _alive(pid: int, info) -> bool:
+    now = _proc_info(pid)
+    return now is not None and now[1] == info[1]
+
+
 def _end_pid(pid: int, info: tuple[str, float, int]):
     """SIGTERM, then SIGKILL, to one process of the session, if it is still that process."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
-        now = _proc_info(pid)
-        if now is None or now[1] != info[1]:
+        if not _alive(pid, info):
             return
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, sig)
         deadline = time.monotonic() + KILL_GRACE_S
         while time.monotonic() < deadline:
-            now = _proc_info(pid)
-            if now is None or now[1] != info[1]:
+            if not _alive(pid, info):
                 return
             time.sleep(0.02)

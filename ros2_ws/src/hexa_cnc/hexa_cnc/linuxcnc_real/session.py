@@ -270,6 +270,7 @@ class LinuxcncSession:
         home_rotation=None,
         profile: dict | None = None,
         keep_directory: bool = False,
+        lock_wait_s: float = 0.0,
     ):
         problem = linuxcnc_available()
         if problem:
@@ -279,6 +280,7 @@ class LinuxcncSession:
         self._home = (home_position_mm, home_rotation)
         self._profile = profile
         self._keep = keep_directory
+        self._lock_wait_s = float(lock_wait_s)
         self.timings = Timings()
         self.config: WrittenConfig | None = None
         self.before: Snapshot | None = None
@@ -325,6 +327,9 @@ class LinuxcncSession:
         """Write the configuration, start LinuxCNC as the unprivileged user, wait until it is up and
         the joint stream flows."""
         self.timings.started_s = time.monotonic()
+        lock_deadline = time.monotonic() + self._lock_wait_s
+        while LOCK_FILE.exists() and time.monotonic() < lock_deadline:
+            time.sleep(0.2)  # another LinuxCNC (another session's) may be finishing
         if LOCK_FILE.exists():
             raise LinuxcncError(
                 f'linuxcnc-real: {LOCK_FILE} exists: another LinuxCNC is running on this machine (one at a time)'
@@ -507,8 +512,11 @@ class LinuxcncSession:
         the run command); ends with the last servo period before the marker went down (just after the
         interpreter was idle again). Raises ControllerAbort on a LinuxCNC error, LinuxcncError when
         LinuxCNC stops."""
-        program = Path(program).resolve()
-        os.chmod(program, 0o644)
+        # LinuxCNC (its user) reads the program from the session's directory: the caller's may be private
+        source = Path(program)
+        program = self.config.directory / f'program{source.suffix or ".ngc"}'
+        shutil.copyfile(source, program)
+        os.chown(program, self._uid, self._gid)
         self._ask('open', path=str(program))
         self._halcmd('sets', RUN_MARKER, '1')
         self._ask('run')

@@ -17,6 +17,10 @@ setup(
     description='CNC control: set-point interpolators, the path follower and the axis servos, and their nodes.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['path_follower = hexa_cnc.path_follower_node:main', 'servo = hexa_cnc.servo_node:main']
+        'console_scripts': [
+            'path_follower = hexa_cnc.path_follower_node:main',
+            'servo = hexa_cnc.servo_node:main',
+            'linuxcnc_bridge = hexa_cnc.linuxcnc_bridge_node:main',
+        ]
     },
 )

@@ -64,6 +64,7 @@ STDBUF = Path('/usr/bin/stdbuf')
 LINUXCNC_MODULE = Path('/usr/lib/python3/dist-packages/linuxcnc.cpython-311-x86_64-linux-gnu.so')
 SYSTEM_NML = Path('/usr/share/linuxcnc/linuxcnc.nml')
 LOCK_FILE = Path('/tmp/linuxcnc.lock')
+SESSION_PARENT = '/tmp'
 RTAPI_USER = 'hexa-rtapi'
 READY_TIMEOUT_S = 60.0
 COMMAND_TIMEOUT_S = 10.0
@@ -292,6 +293,8 @@ class LinuxcncSession:
         self._last_index = -1
         self._tracked: dict[int, tuple[str, float, int]] = {}
         self._driver: subprocess.Popen | None = None
+        self._hal: subprocess.Popen | None = None
+        self._opened: Path | None = None
         self._closed = False
         self._uid = self._gid = None
         self._crashed = False
@@ -315,10 +318,10 @@ class LinuxcncSession:
         return self._proc.pid if self._proc else None
 
     def processes(self) -> dict[int, tuple[str, float, int]]:
-        """The session's processes seen so far (LinuxCNC's, halsampler, the NML driver): {pid: info}."""
+        """The session's processes seen so far (LinuxCNC's, halsampler, halcmd, the NML driver): {pid: info}."""
         self._track()
         out = dict(self._tracked)
-        for child in (self._driver, self._sampler, self._proc):
+        for child in (self._driver, self._sampler, self._hal, self._proc):
             if child is not None and _proc_info(child.pid):
                 out[child.pid] = _proc_info(child.pid)
         return out
@@ -344,7 +347,8 @@ class LinuxcncSession:
     def _start(self):
         uid, gid, _ = _rtapi_account()
         self._uid, self._gid = uid, gid
-        directory = Path(tempfile.mkdtemp(prefix='hexa-linuxcnc-'))
+        # in /tmp itself: the caller's TMPDIR may be private (a graph run's), and LinuxCNC's user must enter it
+        directory = Path(tempfile.mkdtemp(prefix='hexa-linuxcnc-', dir=SESSION_PARENT))
         os.chmod(directory, 0o755)
         position, rotation = self._home
         self.config = write_config(
@@ -423,6 +427,7 @@ class LinuxcncSession:
             if time.monotonic() > deadline:
                 raise LinuxcncError('linuxcnc-real: no joint sample from halsampler')
             time.sleep(0.005)
+        self._halcmd('sets', RUN_MARKER, '0')  # the persistent halcmd, started now rather than at the run
         self._track()
         self.timings.ready_s = time.monotonic()
 
@@ -492,19 +497,37 @@ class LinuxcncSession:
         self.timings.prepared_s = time.monotonic()
 
     def _halcmd(self, *args):
-        done = subprocess.run(
-            [str(HALCMD), *args],
-            env=self._env,
-            user=self._uid,
-            group=self._gid,
-            extra_groups=[],
-            capture_output=True,
-            timeout=COMMAND_TIMEOUT_S,
-        )
-        if done.returncode:
-            raise LinuxcncError(
-                f'linuxcnc-real: halcmd {" ".join(args)}: {done.stderr.decode(errors="replace").strip()}'
+        """One HAL command through the session's halcmd (a persistent process reading its stdin: a
+        command is one write, not a process started, so the run marker moves at once)."""
+        if self._hal is None or self._hal.poll() is not None:
+            self._hal = subprocess.Popen(
+                [str(HALCMD), '-k', '-f'],
+                cwd=self.config.directory,
+                env=self._env,
+                user=self._uid,
+                group=self._gid,
+                extra_groups=[],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=open(self.config.directory / 'halcmd.log', 'ab'),
+                start_new_session=True,
             )
+        try:
+            self._hal.stdin.write((' '.join(args) + '\n').encode())
+            self._hal.stdin.flush()
+        except OSError as exc:
+            raise LinuxcncError(f'linuxcnc-real: halcmd {" ".join(args)}: {exc}') from None
+
+    def open(self, program) -> Path:
+        """Load ``program`` (a G-code file) into LinuxCNC's interpreter, ready to run; a copy in the
+        session's directory (LinuxCNC's user reads it there: the caller's may be private)."""
+        source = Path(program)
+        copy = self.config.directory / f'program{source.suffix or ".ngc"}'
+        shutil.copyfile(source, copy)
+        os.chown(copy, self._uid, self._gid)
+        self._ask('open', path=str(copy))
+        self._opened = source.resolve()
+        return copy
 
     def run(self, program, *, timeout_s: float = 3600.0):
         """Run ``program`` (a G-code file); yields (index (n,), joints_mm (n, 6)) batches as LinuxCNC
@@ -512,12 +535,9 @@ class LinuxcncSession:
         the run command); ends with the last servo period before the marker went down (just after the
         interpreter was idle again). Raises ControllerAbort on a LinuxCNC error, LinuxcncError when
         LinuxCNC stops."""
-        # LinuxCNC (its user) reads the program from the session's directory: the caller's may be private
-        source = Path(program)
-        program = self.config.directory / f'program{source.suffix or ".ngc"}'
-        shutil.copyfile(source, program)
-        os.chown(program, self._uid, self._gid)
-        self._ask('open', path=str(program))
+        if self._opened != Path(program).resolve():
+            self.open(program)
+        self._opened = None  # a program runs once per open
         self._halcmd('sets', RUN_MARKER, '1')
         self._ask('run')
         self.timings.run_started_s = time.monotonic()
@@ -613,6 +633,13 @@ class LinuxcncSession:
                 _end(self._driver)
             with contextlib.suppress(OSError):
                 self._driver.stdout.close()
+        if self._hal is not None:
+            with contextlib.suppress(OSError):
+                self._hal.stdin.close()
+            try:
+                self._hal.wait(timeout=KILL_GRACE_S)
+            except subprocess.TimeoutExpired:
+                _end(self._hal)
         if self._sampler is not None:
             _end(self._sampler)
         if self._proc is not None:

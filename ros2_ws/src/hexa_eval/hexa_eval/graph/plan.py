@@ -7,6 +7,7 @@ and executables are the ``ros2 run`` names.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +47,7 @@ class NodeSpec:
     def factory(self):
         """The node class for composed mode."""
         from hexa_cam.cam_node import Cam
+        from hexa_cnc.linuxcnc_bridge_node import LinuxcncBridge
         from hexa_cnc.path_follower_node import Follower
         from hexa_cnc.servo_node import Servo
         from hexa_eval.nodes.evaluator_node import Evaluator
@@ -55,6 +57,7 @@ class NodeSpec:
         table = {
             ('hexa_cam', 'cam'): Cam,
             ('hexa_cnc', 'path_follower'): Follower,
+            ('hexa_cnc', 'linuxcnc_bridge'): LinuxcncBridge,
             ('hexa_cnc', 'servo'): Servo,
             ('hexa_plant', 'plant'): PlantNode,
             ('hexa_eval', 'evaluator'): Evaluator,
@@ -144,8 +147,29 @@ def node_plan(
             },
         ),
     ]
+    # The real LinuxCNC (issue 15): one bridge node replaces the path follower and the six servos; it
+    # publishes the axis commands of every servo period, the plant's drive puts each axis there.
+    real = getattr(config, 'controller', 'paper') == 'linuxcnc-real'
+    if real:
+        if mode != 'realtime':
+            raise GraphError('--controller linuxcnc-real: LinuxCNC keeps wall-clock time: run with --mode realtime')
+        specs[1] = NodeSpec(
+            'linuxcnc_bridge',
+            'hexa_cnc',
+            'linuxcnc_bridge',
+            {
+                **no_clock,
+                'task': c.task,
+                'machine': c.controller_machine or c.machine,
+                'feed_m_min': float(c.feed_m_min or 0.0),
+                'T_p_s': c.T_p_s,
+                'T_s_s': c.T_s_s,
+                'planner_json': json.dumps(getattr(config, 'controller_planner', None) or {}),
+                'mode': mode,
+            },
+        )
     g = c.gains
-    for i in range(1, 7):
+    for i in range(1, 7) if not real else ():
         specs.append(
             NodeSpec(
                 f'servo_{i}',
@@ -165,15 +189,15 @@ def node_plan(
                 },
             )
         )
+    servo_readers = 0 if real else 1 if shared_servo_input else 6  # of /hexa/joint_states
     plant = {
         **sim,
         'machine': c.machine,
         'seed': c.seed,
         'T_p_s': c.T_p_s,
         'T_s_s': c.T_s_s,
-        'servo': c.servo,
-        'expected_readers': ((1 + JOINT_STATE_OBSERVERS) if shared_servo_input else JOINT_STATE_READERS)
-        + (bag_dir is not None),
+        'servo': 'ideal' if real else c.servo,  # linuxcnc-real: the axis goes where LinuxCNC commands
+        'expected_readers': servo_readers + JOINT_STATE_OBSERVERS + (bag_dir is not None),
         'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),
         'fkp_batch': fkp_batch,
         'mode': mode,
@@ -189,7 +213,16 @@ def node_plan(
     )
     if bag_dir is not None:
         specs.append(
-            NodeSpec('recorder', 'hexa_eval', 'recorder', {'bag_dir': str(bag_dir), 'required': recorded_topics(mode)})
+            NodeSpec(
+                'recorder',
+                'hexa_eval',
+                'recorder',
+                {
+                    'bag_dir': str(bag_dir),
+                    # linuxcnc-real: no follower, so no set-point block streams
+                    'required': [t for t in recorded_topics(mode) if not (real and t.endswith('/setpoint'))],
+                },
+            )
         )
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')

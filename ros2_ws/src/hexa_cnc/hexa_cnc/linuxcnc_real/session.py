@@ -65,6 +65,7 @@ LINUXCNC_MODULE = Path('/usr/lib/python3/dist-packages/linuxcnc.cpython-311-x86_
 SYSTEM_NML = Path('/usr/share/linuxcnc/linuxcnc.nml')
 LOCK_FILE = Path('/tmp/linuxcnc.lock')
 SESSION_PARENT = '/tmp'
+SESSION_PREFIX = 'hexa-lcnc-session-'
 RTAPI_USER = 'hexa-rtapi'
 READY_TIMEOUT_S = 60.0
 COMMAND_TIMEOUT_S = 10.0
@@ -76,6 +77,9 @@ DRAIN_TIMEOUT_S = 2.0
 STALL_TIMEOUT_S = 1.0
 #: LinuxCNC's shutdown after a crash may wait on a realtime that is gone: it gets this long.
 CRASHED_SHUTDOWN_TIMEOUT_S = 3.0
+#: LinuxCNC exiting while it starts is retried this many times in all, START_RETRY_S apart.
+START_ATTEMPTS = 3
+START_RETRY_S = 1.0
 #: Process names of a LinuxCNC session (what may be left running after a crash).
 SESSION_PROCESSES = ('rtapi_app', 'linuxcncsvr', 'milltask', 'io', 'halcmd', 'halsampler', 'linuxcnc', 'inihal')
 
@@ -338,17 +342,40 @@ class LinuxcncSession:
                 f'linuxcnc-real: {LOCK_FILE} exists: another LinuxCNC is running on this machine (one at a time)'
             )
         self.before = Snapshot.take()
-        try:
-            self._start()
-        except BaseException:
-            self.close()
-            raise
+        for attempt in range(1, START_ATTEMPTS + 1):
+            try:
+                self._start()
+                return
+            except _StartFailed as exc:
+                # LinuxCNC's fixed SysV keys (RTAPI's, HAL's) may be held for a moment by another
+                # program of the machine (LinuxCNC's gcode module in another process): a new start
+                self._shutdown()
+                self._clean_ipc()
+                if not self._keep:
+                    shutil.rmtree(self.config.directory, ignore_errors=True)
+                self._reset()
+                if attempt == START_ATTEMPTS:
+                    self.close()
+                    raise LinuxcncError(f'{exc} (after {attempt} attempts)') from None
+                time.sleep(START_RETRY_S)
+            except BaseException:
+                self.close()
+                raise
+
+    def _reset(self):
+        """Forget a failed start's processes (ended by _shutdown) before the next attempt."""
+        self._proc = self._sampler = self._driver = self._hal = self._reader = None
+        self._samples = queue.Queue()
+        self._last_index = -1
+        self._tracked = {}
+        self._opened = None
+        self._crashed = False
 
     def _start(self):
         uid, gid, _ = _rtapi_account()
         self._uid, self._gid = uid, gid
         # in /tmp itself: the caller's TMPDIR may be private (a graph run's), and LinuxCNC's user must enter it
-        directory = Path(tempfile.mkdtemp(prefix='hexa-linuxcnc-', dir=SESSION_PARENT))
+        directory = Path(tempfile.mkdtemp(prefix=SESSION_PREFIX, dir=SESSION_PARENT))
         os.chmod(directory, 0o755)
         position, rotation = self._home
         self.config = write_config(
@@ -390,7 +417,10 @@ class LinuxcncSession:
         while not self.config.ready_path.exists():
             self._track()
             if self._proc.poll() is not None:
-                raise LinuxcncError(f'linuxcnc-real: LinuxCNC exited while starting: {self._log_tail()}')
+                raise _StartFailed(
+                    f'linuxcnc-real: LinuxCNC exited while starting (code {self._proc.returncode}): '
+                    f'{self._log_tail()} | {self._log_tail("linuxcnc_debug.txt", 2)}'
+                )
             if time.monotonic() > deadline:
                 raise LinuxcncError(f'linuxcnc-real: LinuxCNC not up after {READY_TIMEOUT_S:g} s: {self._log_tail()}')
             time.sleep(0.02)
@@ -669,6 +699,10 @@ class LinuxcncSession:
         with contextlib.suppress(OSError):
             if not self.before.lock and LOCK_FILE.exists() and LOCK_FILE.stat().st_uid == uid:
                 LOCK_FILE.unlink()
+
+
+class _StartFailed(LinuxcncError):
+    """LinuxCNC exited while it started (retried)."""
 
 
 def _end(proc: subprocess.Popen):

@@ -1,0 +1,91 @@
+"""The real LinuxCNC as the graph's controller (controller linuxcnc-real): node_plan's branch, and a
+realtime run of the paper line whose bag holds LinuxCNC's whole joint stream, from which
+`hexa analyze` gives the evaluator's numbers again, and after which nothing of LinuxCNC is left."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hexa_cnc.linuxcnc_real import session as lsession
+from hexa_eval.exceptions import GraphError
+from hexa_eval.graph.plan import node_plan
+from hexa_eval.runner import SimConfig
+
+WHY = lsession.linuxcnc_available()
+STREAM_TOL_MM = 1e-6  # halsampler's 6 decimals
+
+
+@dataclasses.dataclass(frozen=True)
+class RealConfig(SimConfig):
+    """SimConfig with the controller field the integrator adds (issue 14), for node_plan to read."""
+
+    controller: str = 'linuxcnc-real'
+
+
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+def test_node_plan_puts_the_bridge_in_place_of_the_follower_and_the_servos(tmp_path):
+    base = SimConfig(task='paper-line', machine='paper', controller_machine='compact', servo='pid')
+    real = RealConfig(**dataclasses.asdict(base) | {'errors': base.errors, 'gains': base.gains, 'axis': base.axis})
+    specs = {s.name: s for s in node_plan(real, mode='realtime', bag_dir=tmp_path / 'bag')}
+    assert list(specs) == ['cam', 'linuxcnc_bridge', 'plant', 'evaluator', 'recorder']
+    bridge = specs['linuxcnc_bridge']
+    assert (bridge.package, bridge.executable) == ('hexa_cnc', 'linuxcnc_bridge')
+    assert bridge.params['machine'] == 'compact'  # the believed machine
+    assert bridge.params['T_s_s'] == base.T_s_s and bridge.params['mode'] == 'realtime'
+    assert specs['plant'].params['servo'] == 'ideal' and specs['plant'].params['machine'] == 'paper'
+    assert specs['plant'].params['expected_readers'] == 2  # the evaluator and the recorder
+    assert not [t for t in specs['recorder'].params['required'] if t.endswith('/setpoint')]
+    with pytest.raises(GraphError, match='run with --mode realtime'):
+        node_plan(real, mode='lockstep', bag_dir=None)
+    # every other controller: the plan as before, node for node
+    paper = node_plan(base, mode='realtime', bag_dir=tmp_path / 'bag')
+    assert [s.name for s in paper][:3] == ['cam', 'path_follower', 'servo_1']
+    assert paper[-3].params['servo'] == 'pid' and paper[-3].params['expected_readers'] == 6 + 1 + 1
+
+
+@pytest.mark.skipif(WHY is not None, reason=f'LinuxCNC not installed: {WHY}')
+def test_paper_line_through_the_real_linuxcnc_in_the_graph(tmp_path):
+    from hexa_cam.task import load_task
+    from hexa_eval.bag import analyze_bag, read_messages
+    from hexa_eval.graph.launcher import run_graph
+    from hexa_plant.config import load_machine
+    from hexa_plant.kinematics import ikp
+
+    before = lsession.Snapshot.take()
+    bag = tmp_path / 'bag'
+    config = RealConfig(task='paper-line', T_p_s=0.010, T_s_s=0.001, order=3)
+    result = run_graph(config, mode='realtime', bag_dir=bag, domain_id=222)
+    # hexa analyze: the metrics again, from the bag alone
+    assert analyze_bag(bag).summary.to_dict() == result.summary.to_dict()
+    # the bag holds LinuxCNC's whole joint stream: the set-point blocks of every axis, one sample per
+    # servo period over the run, from the start pose to the end pose (IKP of the believed machine)
+    task, machine = load_task('paper-line'), load_machine('paper')
+    first = ikp(machine, task.segments[0].start_mm, np.eye(3))[0]
+    last = ikp(machine, task.segments[-1].end_mm, np.eye(3))[0]
+    n_ticks = None
+    for i in range(1, 7):
+        # in stamp order (a burst of blocks may reach the recorder out of order)
+        blocks = sorted((m for _, _, m in read_messages(bag, {f'/hexa/axis_{i}/setpoint'})), key=_stamp_ns)
+        block_ticks = (np.array([_stamp_ns(b) for b in blocks]) - _stamp_ns(blocks[0])) // 10**6
+        np.testing.assert_array_equal(block_ticks, np.arange(len(blocks)) * 10)  # one per T_p, none twice
+        assert len(blocks[-1].points) == 0  # the end-of-path marker
+        stream = np.array([p.positions[0] for b in blocks for p in b.points])
+        n_ticks = n_ticks or stream.size
+        assert stream.size == n_ticks > 2000
+        assert abs(stream[0] - first[i - 1]) <= STREAM_TOL_MM
+        assert abs(stream[-1] - last[i - 1]) <= STREAM_TOL_MM
+        # every command the plant got is that stream's sample for its tick
+        t0 = _stamp_ns(blocks[0])
+        commands = sorted((m for _, _, m in read_messages(bag, {f'/hexa/axis_{i}/command'})), key=_stamp_ns)
+        assert len(commands[-1].position) == 0  # the end of the path
+        ticks = [(_stamp_ns(c) - t0) // 10**6 for c in commands[:-1]]
+        assert len(commands) > 100 and np.all(np.diff(ticks) > 0)
+        np.testing.assert_array_equal([c.position[0] for c in commands[:-1]], stream[ticks])
+    left = before.left_by(lsession.Snapshot.take(), __import__('pwd').getpwnam(lsession.RTAPI_USER).pw_uid)
+    assert left == {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}

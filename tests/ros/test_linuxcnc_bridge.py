@@ -5,6 +5,13 @@ realtime run of the paper line whose bag holds LinuxCNC's whole joint stream, fr
 from __future__ import annotations
 
 import dataclasses
+import os
+import pwd
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,5 +94,49 @@ def test_paper_line_through_the_real_linuxcnc_in_the_graph(tmp_path):
         ticks = [(_stamp_ns(c) - t0) // 10**6 for c in commands[:-1]]
         assert len(commands) > 100 and np.all(np.diff(ticks) > 0)
         np.testing.assert_array_equal([c.position[0] for c in commands[:-1]], stream[ticks])
-    left = before.left_by(lsession.Snapshot.take(), __import__('pwd').getpwnam(lsession.RTAPI_USER).pw_uid)
+    left = before.left_by(lsession.Snapshot.take(), pwd.getpwnam(lsession.RTAPI_USER).pw_uid)
     assert left == {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}
+
+
+def _session_up(timeout_s: float = 90.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        names = {info[0] for info in lsession.session_processes().values()}
+        if {'milltask', 'halsampler'} <= names:
+            return True
+        time.sleep(0.2)
+    return False
+
+
+@pytest.mark.skipif(WHY is not None, reason=f'LinuxCNC not installed: {WHY}')
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
+def test_the_bridge_stopped_or_killed_leaves_nothing_of_linuxcnc(sig):
+    """The node alone (no plant: LinuxCNC homed, waiting for t0). Ctrl-C closes the session; SIGKILL
+    leaves LinuxCNC to shut itself down (its display sees the owner gone) and the next session's start
+    removes the dead one's directory."""
+    uid = pwd.getpwnam(lsession.RTAPI_USER).pw_uid
+    before = lsession.Snapshot.take()
+    env = {**os.environ, 'ROS_DOMAIN_ID': '224', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    node = subprocess.Popen(
+        [sys.executable, '-m', 'hexa_cnc.linuxcnc_bridge_node', '--ros-args', '-p', 'task:=paper-line'],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        assert _session_up(), 'LinuxCNC did not come up'
+        dirs = set(Path(lsession.SESSION_PARENT).glob(lsession.SESSION_PREFIX + '*'))
+        node.send_signal(sig)
+        rc = node.wait(timeout=60)
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()
+    assert rc == (0 if sig == signal.SIGINT else -signal.SIGKILL), node.stderr.read().decode()[-500:]
+    deadline = time.monotonic() + 30
+    while any((left := before.left_by(lsession.Snapshot.take(), uid)).values()) and time.monotonic() < deadline:
+        time.sleep(0.3)
+    assert left == {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}
+    if sig == signal.SIGKILL:
+        assert set(lsession.sweep_stale_sessions()) & dirs
+    assert not set(Path(lsession.SESSION_PARENT).glob(lsession.SESSION_PREFIX + '*')) & dirs

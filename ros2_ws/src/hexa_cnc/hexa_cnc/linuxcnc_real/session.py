@@ -66,6 +66,7 @@ SYSTEM_NML = Path('/usr/share/linuxcnc/linuxcnc.nml')
 LOCK_FILE = Path('/tmp/linuxcnc.lock')
 SESSION_PARENT = '/tmp'
 SESSION_PREFIX = 'hexa-lcnc-session-'
+OWNER_FILE = 'owner'  # 'pid start-ticks' of the process that ran the session
 RTAPI_USER = 'hexa-rtapi'
 READY_TIMEOUT_S = 60.0
 COMMAND_TIMEOUT_S = 10.0
@@ -342,6 +343,7 @@ class LinuxcncSession:
                 f'linuxcnc-real: {LOCK_FILE} exists: another LinuxCNC is running on this machine (one at a time)'
             )
         self.before = Snapshot.take()
+        sweep_stale_sessions()
         for attempt in range(1, START_ATTEMPTS + 1):
             try:
                 self._start()
@@ -377,6 +379,7 @@ class LinuxcncSession:
         # in /tmp itself: the caller's TMPDIR may be private (a graph run's), and LinuxCNC's user must enter it
         directory = Path(tempfile.mkdtemp(prefix=SESSION_PREFIX, dir=SESSION_PARENT))
         os.chmod(directory, 0o755)
+        (directory / OWNER_FILE).write_text(f'{os.getpid()} {_proc_info(os.getpid())[1]:.0f}\n')
         position, rotation = self._home
         self.config = write_config(
             directory,
@@ -699,6 +702,25 @@ class LinuxcncSession:
         with contextlib.suppress(OSError):
             if not self.before.lock and LOCK_FILE.exists() and LOCK_FILE.stat().st_uid == uid:
                 LOCK_FILE.unlink()
+
+
+def sweep_stale_sessions() -> list[Path]:
+    """Remove the directories of sessions whose process died without closing them (SIGKILL: LinuxCNC
+    then shut itself down, its display saw the owner gone, but a dead process removes nothing).
+    Only with no LinuxCNC running (no lock) and only directories whose owner is gone; returns them."""
+    removed = []
+    if LOCK_FILE.exists():
+        return removed
+    for directory in Path(SESSION_PARENT).glob(SESSION_PREFIX + '*'):
+        try:
+            pid, start = (int(x) for x in (directory / OWNER_FILE).read_text().split())
+        except (OSError, ValueError):
+            continue
+        info = _proc_info(pid)
+        if info is None or round(info[1]) != start:
+            shutil.rmtree(directory, ignore_errors=True)
+            removed.append(directory)
+    return removed
 
 
 class _StartFailed(LinuxcncError):

@@ -193,3 +193,26 @@ def test_a_second_linuxcnc_is_refused_while_one_runs():
         assert time.monotonic() - t0 < 1.0
         assert session.processes()  # the first one untouched
     _assert_nothing_left(session)
+
+
+def test_a_task_tilted_about_a_and_b_at_once_is_refused_for_genhexkins():
+    from hexa_cam.task import task_from_yaml
+
+    one_axis = task_from_yaml(
+        'name: t\nfeed_m_min: 3\nstart: [0, 0, 1000]\nsegments:\n'
+        '  - line: {to: [50, 0, 1000]}\n    orientation: {type: rotary, a_deg: [0, 10]}\n'
+        '  - line: {to: [50, 50, 1000]}\n    orientation: {type: rotary, a_deg: [10, 0]}\n'
+        '  - line: {to: [0, 50, 1000]}\n    orientation: {type: rotary, b_deg: [0, -8]}\n',
+        'one.yaml',
+    )
+    lconfig.check_orientation_convention(one_axis)  # A, then B: both conventions agree
+    both = task_from_yaml(
+        'name: t\nfeed_m_min: 3\nstart: [0, 0, 1000]\nsegments:\n'
+        '  - line: {to: [50, 0, 1000]}\n    orientation: {type: rotary, a_deg: [0, 10], b_deg: [0, 5]}\n',
+        'both.yaml',
+    )
+    with pytest.raises(LinuxcncError, match=r'^linuxcnc-real: both.yaml: segments\[0\]: A and B both non-zero'):
+        lconfig.check_orientation_convention(both)
+    # and the conventions really differ there: genhexkins' angles of hexa's Rx(10) Ry(5) are not (10, 5, 0)
+    R = rotation_matrices(both.orientations[0].rotation(both.segments[0].duration_s))[0]
+    assert np.abs(lconfig.genhexkins_abc_deg(R) - [10.0, 5.0, 0.0]).max() > 0.1

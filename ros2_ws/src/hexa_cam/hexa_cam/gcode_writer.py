@@ -31,7 +31,7 @@ from hexa_cam.exceptions import TaskError
 from hexa_cam.motion import Task
 from hexa_cam.orientation import RotaryAB
 
-__all__ = ['GcodeWriteError', 'task_to_gcode', 'write_gcode']
+__all__ = ['GcodeWriteError', 'segment_angles_deg', 'task_to_gcode', 'write_gcode']
 
 #: Decimals written for lengths (mm) and angles (degrees): 1e-9, far below the round trip's 1e-6 mm.
 DECIMALS = 9
@@ -184,6 +184,18 @@ class _Writer:
         xyz = ' '.join(f'{c}{_num(x)}' for c, x in zip('XYZ', end))
         prefix = f'{code_plane} ' if code_plane != plane else ''
         return f'{prefix}{code} {xyz} {centre}' + (f' P{p}' if p > 1 else ''), code_plane
+
+
+def segment_angles_deg(task: Task) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The A/B words (degrees) of every segment, ((A0, B0), (A1, B1)) at its start and end, as the
+    program writes them (GcodeWriteError where A/B cannot express the orientation)."""
+    writer = _Writer(task)
+    out = []
+    for k in range(len(task.segments)):
+        ends = writer.angles(k)
+        writer.a_deg, writer.b_deg = ends[1]
+        out.append(ends)
+    return out
 
 
 def task_to_gcode(task: Task) -> str:

@@ -40,6 +40,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cnc.follower import samples_per_interval
+from hexa_cnc.linuxcnc_real.config import check_orientation_convention
 from hexa_common.limits import SIM_LIMITS
 from hexa_common.timegrid import TickGrid
 from hexa_ros import conversions, qos, topics, wire
@@ -85,6 +86,7 @@ class LinuxcncBridge(Node):
             self.planner = json.loads(p['planner_json'])
         except json.JSONDecodeError as exc:
             raise ValueError(f'planner_json: not JSON: {exc}') from None
+        check_orientation_convention(self.task)  # genhexkins reads A/B/C its own way
         self._tmp = tempfile.TemporaryDirectory(prefix='hexa-bridge-')
         self.program = write_gcode(self.task, Path(self._tmp.name) / f'{self.task.name}.ngc')
         self.session = None

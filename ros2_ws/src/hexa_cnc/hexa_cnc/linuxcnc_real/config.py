@@ -102,6 +102,19 @@ def genhexkins_abc_deg(rotation) -> np.ndarray:
     return np.degrees([a, b, c])
 
 
+def check_orientation_convention(task) -> None:
+    """Refuse (one line naming the segment) a task that tilts about A and B at once: hexa's A/B words
+    mean R = Rx(A) Ry(B), genhexkins' R = Rz(C) Ry(B) Rx(A); they agree where A or B is 0 throughout."""
+    from hexa_cam.gcode_writer import segment_angles_deg
+
+    for k, ((a0, b0), (a1, b1)) in enumerate(segment_angles_deg(task)):
+        if (a0 or a1) and (b0 or b1):
+            raise ControllerError(
+                f'linuxcnc-real: {task.source}: {task.origins[k]}: A and B both non-zero: genhexkins reads '
+                "R = Rz(C) Ry(B) Rx(A), hexa's A/B words R = Rx(A) Ry(B) (tilt about one of them at a time)"
+            )
+
+
 def planner_settings(profile: dict | None, machine: Machine) -> dict:
     """The profile's planner mapping completed with the defaults and the machine's leg limits."""
     given = dict((profile or {}).get('planner', profile or {}) or {})

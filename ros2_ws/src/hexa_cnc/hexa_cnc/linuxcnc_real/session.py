@@ -572,27 +572,23 @@ class LinuxcncSession:
             self.open(program)
         self._opened = None  # a program runs once per open
         self._halcmd('sets', RUN_MARKER, '1')
+        # the run command only once the marker is in the stream: its first servo period is still at rest
+        pending = self._first_marked(time.monotonic() + COMMAND_TIMEOUT_S)
+        origin = int(pending[0][0])
         self._ask('run')
         self.timings.run_started_s = time.monotonic()
         deadline = time.monotonic() + timeout_s
-        origin = None  # index of the first marked sample
         started = lowered = False
         drain_deadline = None
         last_sample_s = time.monotonic()
         while True:
             with contextlib.suppress(queue.Empty):
                 while True:
-                    item = self._samples.get(timeout=0.002)
+                    item, pending = (pending, None) if pending is not None else (self._samples.get(timeout=0.002), None)
                     last_sample_s = time.monotonic()
                     if item is None:
                         raise LinuxcncError(f'linuxcnc-real: the joint stream ended: {self._log_tail()}')
                     index, joints, marker = item
-                    if origin is None:
-                        if not marker.any():
-                            continue  # the machine at rest before the run: not part of it
-                        first = int(np.argmax(marker))
-                        origin = int(index[first])
-                        index, joints, marker = index[first:], joints[first:], marker[first:]
                     if not marker.all():  # the marker went down: the run is over
                         last = int(np.argmin(marker))
                         if last:
@@ -621,6 +617,20 @@ class LinuxcncSession:
                 )
             if time.monotonic() > deadline:
                 raise LinuxcncError(f'linuxcnc-real: the program did not end within {timeout_s:g} s')
+
+    def _first_marked(self, deadline: float):
+        """The stream from its first sample with the run marker up (the samples before: the machine at
+        rest before the run, not part of it)."""
+        while time.monotonic() < deadline:
+            with contextlib.suppress(queue.Empty):
+                item = self._samples.get(timeout=0.01)
+                if item is None:
+                    raise LinuxcncError(f'linuxcnc-real: the joint stream ended: {self._log_tail()}')
+                index, joints, marker = item
+                if marker.any():
+                    first = int(np.argmax(marker))
+                    return index[first:], joints[first:], marker[first:]
+        raise LinuxcncError('linuxcnc-real: the run marker never reached the joint stream')
 
     def run_all(self, program, **kwargs) -> RunResult:
         """run() collected: the whole joint stream; checks that it has one sample per servo period."""

@@ -24,6 +24,9 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--task', default='paper-line')
+    parser.add_argument(
+        '--graph', action='store_true', help='also the run through the node graph (realtime, controller linuxcnc-real)'
+    )
     args = parser.parse_args()
     from hexa_cnc.linuxcnc_real.session import LinuxcncSession, linuxcnc_available
 
@@ -71,6 +74,7 @@ def main():
                 }
             )
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0] if isinstance(rows[0][k], float)}
+    graph = _graph(args.task) if args.graph else None
     print(
         json.dumps(
             {
@@ -83,10 +87,36 @@ def main():
                 'repeat': args.repeat,
                 'median': med,
                 'runs': rows,
+                'graph': graph,
             },
             indent=1,
         )
     )
+
+
+def _graph(task: str) -> dict:
+    """One realtime graph run with the bridge in place of the follower and the servos: its wall time,
+    the plant's ticks and missed cycles, and the metrics (the same table as any run)."""
+    import dataclasses
+
+    from hexa_eval.graph.launcher import run_graph
+    from hexa_eval.runner import SimConfig
+
+    @dataclasses.dataclass(frozen=True)
+    class RealConfig(SimConfig):  # the controller field the integrator adds (issue 14)
+        controller: str = 'linuxcnc-real'
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = run_graph(RealConfig(task=task), mode='realtime', bag_dir=Path(tmp) / 'bag', domain_id=225)
+        wall = time.perf_counter() - t0
+    doc = result.to_dict()
+    return {
+        'wall_s': wall,
+        'summary': result.summary.to_dict(),
+        'missed_cycles': doc.get('missed_cycles'),
+        'ticks': int(len(result.ticks.t_s)),
+    }
 
 
 if __name__ == '__main__':

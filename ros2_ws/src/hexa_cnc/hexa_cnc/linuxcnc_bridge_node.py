@@ -5,8 +5,10 @@ G-code (hexa_cam.gcode_writer), through a headless LinuxCNC configured for the b
 (hexa_cnc.linuxcnc_real: genhexkins on its joints, its leg limits, servo period T_s) and publishes
 the six joint position commands of every LinuxCNC servo period on /hexa/axis_<i>/command, the
 servos' topics and wire format (sensor_msgs/JointState, one joint, position mm and velocity mm/s),
-stamped with LinuxCNC's servo time: t0 + (index + shift) * T_s, shift = 0 when the program started
-early enough (lead_s), else the ticks by which its first sample came after t0 (plus a margin).
+stamped with LinuxCNC's servo time counted from the start of its motion: the last servo period at
+rest before LinuxCNC moves (its interpreter's and planner's start-up latency dropped, as the nominal
+task starts moving at t = 0) is tick 0, or tick `shift` when that period reached the node too late
+for tick 0 (the ticks by which it came after t0, plus a margin): t0 + (index - origin + shift) T_s.
 
 Realtime only (LinuxCNC keeps wall-clock time). Start-up: LinuxCNC is started and homed at the
 task's start pose on a worker thread; only then are the six command publishers created, so the
@@ -95,7 +97,8 @@ class LinuxcncBridge(Node):
         self.error: BaseException | None = None
         self.abort = None
         self._rows: list[list[float]] = []  # LinuxCNC's samples, by servo period (the worker appends)
-        self.shift = None  # ticks between t0 and LinuxCNC's servo period 0 (0 when the lead covered the start)
+        self.origin = None  # LinuxCNC's last servo period at rest before it moves: tick `shift`
+        self.shift = None  # 0 when the lead covered LinuxCNC's start-up, else the ticks it came late by
         self._stream_done = False  # the worker has every sample it will get
         self.last_tick = -1  # the last tick commanded
         self.next_block = 0  # the next set-point block to publish
@@ -141,10 +144,13 @@ class LinuxcncBridge(Node):
                     time.sleep(delay_s)
                 try:
                     for _, joints in self.session.run(self.program):
-                        if self.shift is None:
-                            # the first sample is in: LinuxCNC's servo period 0 is tick `shift` of the run
-                            self.shift = max(0, self.grid.ticks_reached(time.time_ns()) + ARRIVAL_MARGIN_TICKS)
                         self._rows.extend(joints.tolist())  # list.extend: atomic for the timer's reads
+                        if self.origin is None:
+                            moving = np.flatnonzero(np.any(np.array(self._rows) != self._rows[0], axis=1))
+                            if moving.size:
+                                # LinuxCNC moves from here: its period before is tick `shift` of the run
+                                self.shift = max(0, self.grid.ticks_reached(time.time_ns()) + ARRIVAL_MARGIN_TICKS)
+                                self.origin = int(moving[0]) - 1
                         if self._stop.is_set():
                             return
                 except ControllerAbort as exc:
@@ -153,6 +159,8 @@ class LinuxcncBridge(Node):
         except BaseException as exc:  # raised again on the executor's thread (_on_poll)
             self.error = exc
         finally:
+            if self.origin is None:  # no motion at all: the stream as it came
+                self.shift, self.origin = 0, 0
             self._stream_done = True
             self._ready.set()
 
@@ -186,12 +194,12 @@ class LinuxcncBridge(Node):
             self._go.set()
 
     def _row(self, k: int):
-        """LinuxCNC's sample for tick k (its servo period k - shift; before that the first, the machine at
+        """LinuxCNC's sample for tick k (its servo period origin + k - shift; before that the machine at
         rest where it was homed; past the end of its stream, its last, at rest); None: not in yet."""
         rows = self._rows
-        if k < 0 or self.shift is None or not rows:
+        if k < 0 or self.origin is None or not rows:
             return None
-        k = max(0, k - self.shift)
+        k = self.origin + max(0, k - self.shift)
         if k < len(rows):
             return rows[k]
         if self._stream_done and rows:

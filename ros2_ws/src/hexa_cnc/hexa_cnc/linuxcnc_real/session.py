@@ -6,8 +6,10 @@
             ...                                      # index (n,) servo periods, joints_mm (n, 6) leg lengths
 
 LinuxCNC's servo time of a sample is ``index * T_s`` (index counted by HAL's sampler, one per
-servo period, from the sample at which the run was started). The program has ended when
-LinuxCNC's interpreter is idle again (program_status IDLE), and every sample up to that moment
+servo period, from the first period with the run marker up: a HAL bit the session raises just
+before the run command and lowers once the interpreter is idle again, sampled with the joints, so
+that the run's first and last servo periods are known exactly whatever the stream's latency). The
+program has ended when LinuxCNC's interpreter is idle (program_status IDLE) and the marker's fall
 has been read. An error on LinuxCNC's error channel while the program runs ends it: a following
 error, a kinematics error or a joint soft limit is a :class:`hexa_cnc.exceptions.ControllerAbort`
 with LinuxCNC's own message; LinuxCNC stopping by itself is a LinuxcncError.
@@ -15,8 +17,10 @@ with LinuxCNC's own message; LinuxCNC stopping by itself is a LinuxcncError.
 How it runs, and what it leaves (nothing):
 
 - ``rtapi_app`` refuses to run as root: when the caller is root the whole of LinuxCNC (the
-  ``linuxcnc`` script and ``halsampler``) runs as the system user ``hexa-rtapi`` (created with
-  ``useradd --system`` on first use when absent); a non-root caller runs it as itself.
+  ``linuxcnc`` script, ``halsampler``, ``halcmd``) runs as the system user ``hexa-rtapi`` (created
+  with ``useradd --system --no-create-home --shell /usr/sbin/nologin`` on first use when absent;
+  its HOME is the session's directory, in /tmp); a non-root caller runs it as itself. A start that
+  fails because another program holds one of LinuxCNC's fixed SysV keys for a moment is retried.
 - Command and status go through the ``linuxcnc`` Python module (NML shared memory; the module is
   loaded by file path from the system's dist-packages), in a child process (nml_driver: the module
   keeps a shared-memory segment attached for as long as the process that used it lives). The NML
@@ -30,7 +34,8 @@ How it runs, and what it leaves (nothing):
   then SIGKILL) what of the session is still alive, removes the SysV shared-memory segments and
   semaphores, the /dev/shm entries and the lock file that appeared with the session and belong to
   its user, and the session's directory. A crash of LinuxCNC, an exception or Ctrl-C in the caller
-  all end in the same close; if the calling process dies, the display sees it and shuts LinuxCNC down.
+  all end in the same close; if the calling process dies, the display sees it and shuts LinuxCNC
+  down, and the next session's start removes the dead one's directory (sweep_stale_sessions).
 """
 
 from __future__ import annotations

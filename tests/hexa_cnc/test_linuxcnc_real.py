@@ -19,10 +19,9 @@ from hypothesis import strategies as st
 
 from hexa_cam.gcode_writer import write_gcode
 from hexa_cam.task import load_task
-from hexa_cnc.exceptions import ControllerAbort
+from hexa_cnc.exceptions import ControllerAbort, LinuxcncError
 from hexa_cnc.linuxcnc_real import config as lconfig
 from hexa_cnc.linuxcnc_real import session as lsession
-from hexa_cnc.linuxcnc_real.errors import LinuxcncError
 from hexa_plant.config import load_machine
 from hexa_plant.kinematics import ikp, rotation_matrices
 
@@ -216,3 +215,16 @@ def test_a_task_tilted_about_a_and_b_at_once_is_refused_for_genhexkins():
     # and the conventions really differ there: genhexkins' angles of hexa's Rx(10) Ry(5) are not (10, 5, 0)
     R = rotation_matrices(both.orientations[0].rotation(both.segments[0].duration_s))[0]
     assert np.abs(lconfig.genhexkins_abc_deg(R) - [10.0, 5.0, 0.0]).max() > 0.1
+
+
+@needs_linuxcnc
+def test_ctrl_c_mid_run_closes_the_session(paper_line_program):
+    _, program = paper_line_program
+    session = _session()
+    with pytest.raises(KeyboardInterrupt):
+        with session:
+            session.prepare()
+            for index, _ in session.run(program):
+                if index[-1] > 200:
+                    raise KeyboardInterrupt  # what Ctrl-C raises in the caller
+    _assert_nothing_left(session)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from hexa_common.exceptions import HexaError, SourceError
 from hexa_common.yaml_source import format_path
 
-__all__ = ['FeedPlanError', 'GcodeError', 'OrientationError', 'PathError', 'TaskError']
+__all__ = ['FeedPlanError', 'GcodeError', 'GcodeWriteError', 'OrientationError', 'PathError', 'TaskError']
 
 
 class TaskError(SourceError):
@@ -77,3 +77,7 @@ class PathError(HexaError, ValueError):
 
 class FeedPlanError(TaskError):
     """No timing keeps the legs within their limits along the task (hexa_cam.feed_plan); one line."""
+
+
+class GcodeWriteError(TaskError):
+    """A task segment that G-code cannot express (hexa_cam.gcode_writer); one line naming the segment."""

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hexa_cam import paths
-from hexa_cam.exceptions import TaskError
+from hexa_cam.exceptions import GcodeWriteError
 from hexa_cam.motion import Task
 from hexa_cam.orientation import RotaryAB
 
@@ -43,10 +43,6 @@ _CHECK_FRACTIONS = np.linspace(0.0, 1.0, 9)
 _AXIS_COS = 1.0 - 1e-12
 _PLANE_OF_AXIS = {2: ('G17', (0, 1)), 1: ('G18', (0, 2)), 0: ('G19', (1, 2))}  # normal -> plane, I/J/K used
 _CENTRE_LETTERS = 'IJK'
-
-
-class GcodeWriteError(TaskError):
-    """A task segment that G-code cannot express; one line naming the segment."""
 
 
 def _num(x: float) -> str:

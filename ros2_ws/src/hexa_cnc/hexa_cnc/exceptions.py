@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from hexa_common.exceptions import HexaError
 
-__all__ = ['ControllerAbort', 'DigitizationError', 'FollowerError', 'InterpolationError', 'ServoError']
+__all__ = ['DigitizationError', 'FollowerError', 'InterpolationError', 'LinuxcncError', 'ServoError']
 
 
 class InterpolationError(HexaError, ValueError):
@@ -27,6 +27,12 @@ class ServoError(HexaError, ValueError):
     """Bad servo parameter or input; the message is one line 'module: field: what'."""
 
 
+class LinuxcncError(HexaError, RuntimeError):
+    """The real LinuxCNC cannot run this session (absent, another one running, a start-up that fails,
+    a bad planner mapping, LinuxCNC stopping); one line 'linuxcnc-real: what and why'."""
+
+
+# Not in __all__: not a HexaError (every exported error is one), a result the runner keeps.
 class ControllerAbort(Exception):
     """The controller stopped the run (SEAM.md §3): a result, not bad input (NOT a HexaError).
 

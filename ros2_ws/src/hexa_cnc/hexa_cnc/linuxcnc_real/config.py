@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexa_cnc.linuxcnc_real.errors import LinuxcncError as ControllerError
+from hexa_cnc.exceptions import LinuxcncError as ControllerError
 from hexa_plant.config import Machine
 from hexa_plant.kinematics import ikp, rotation_matrices
 

@@ -58,9 +58,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hexa_cnc.exceptions import ControllerAbort
+from hexa_cnc.exceptions import ControllerAbort, LinuxcncError
 from hexa_cnc.linuxcnc_real.config import N_JOINTS, RUN_MARKER, WrittenConfig, write_config
-from hexa_cnc.linuxcnc_real.errors import LinuxcncError
 
 LINUXCNC = Path('/usr/bin/linuxcnc')
 HALSAMPLER = Path('/usr/bin/halsampler')

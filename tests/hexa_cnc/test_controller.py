@@ -110,7 +110,7 @@ def test_setpoint_source_of_the_paper_profile_is_the_path_follower():
         ('name: x\ncolour: red\n', ':2:1:', 'unknown key'),
         ('servo: pid\n', ':1:1:', 'missing key name'),
         ('name: x\nservo: paper\nservo_params: {kp_1_s: 3}\n', ':3:15:', "takes the run's gains"),
-        ('name: x\nplanner: {a: 1}\n', ':2:10:', 'go with setpoints: cartesian_planner'),
+        ('name: x\nplanner: {a: 1}\n', ':2:10:', 'go with setpoints: cartesian_planner or external'),
         ('name: x\nsetpoints: cartesian_planner\ninterpolator: paper\n', ':3:15:', 'a Cartesian planner needs'),
         ('name: x\nservo_params: [1, 2]\n', ':2:15:', 'expected a mapping of parameters'),
         ('name: x\nservo: pid\nservo_params: {kp_1_s: {a: 1}}\n', ':3:24:', 'expected a number, a name or a list'),

@@ -172,8 +172,8 @@ def _check(p: ControllerProfile) -> None:
     """What can be told without a run: the kinds, the names, the combinations."""
     if p.setpoints not in SETPOINT_KINDS:
         raise p.fail(('setpoints',), f'expected one of {", ".join(SETPOINT_KINDS)}, got {p.setpoints!r}')
-    if p.planner and p.setpoints != 'cartesian_planner':
-        raise p.fail(('planner',), 'planner parameters go with setpoints: cartesian_planner')
+    if p.planner and p.setpoints == 'cam_table':
+        raise p.fail(('planner',), 'planner parameters go with setpoints: cartesian_planner or external')
     if p.setpoints == 'cartesian_planner' and p.interpolator in ('paper', 'jtc'):
         raise p.fail(
             ('interpolator',), f'{p.interpolator!r} interpolates the CAM table: a Cartesian planner needs its own'

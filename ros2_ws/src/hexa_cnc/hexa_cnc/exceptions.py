@@ -16,6 +16,7 @@ __all__ = [
     'DigitizationError',
     'FollowerError',
     'InterpolationError',
+    'LinuxcncError',
     'ServoError',
 ]
 
@@ -38,3 +39,8 @@ class ServoError(HexaError, ValueError):
 
 class ControllerError(HexaError, ValueError):
     """A controller profile that cannot be used; one line ``file:line:col: field: what``."""
+
+
+class LinuxcncError(HexaError, RuntimeError):
+    """The real LinuxCNC cannot run this session (absent, another one running, a start-up that fails,
+    a bad planner mapping, LinuxCNC stopping); one line 'linuxcnc-real: what and why'."""

@@ -167,10 +167,6 @@ def prepare(config: SimConfig) -> Prepared:
         raise ValueError(f'servo must be one of {SERVO_MODES}, got {config.servo!r}')
     cross_check(config)
     profile = load_profile(config.controller)  # a bad profile is refused before any work
-    if profile.setpoints == 'external':
-        raise InputError(
-            'controller', config.controller, 'its set-points come from outside hexa: the node graph runs it (hexa run)'
-        )
     from hexa_cam.feed_plan import plan_feed
 
     auto, programmed = auto_feed(config.feed_m_min)
@@ -199,8 +195,10 @@ def prepare(config: SimConfig) -> Prepared:
     T_c = config.T_c_s or task.T_c_s or config.T_p_s
     chord = config.chord_mm if config.chord_mm is not None else task.chord_mm
     theoretical = theoretical_path(task, T_c, chord)
+    # External set-points (the real LinuxCNC) run in the graph only, where the CAM table's grid is the
+    # run's: the evaluator and hexa analyze take the paper profile's source for it.
     follower = setpoint_source(
-        profile,
+        load_profile('paper') if profile.setpoints == 'external' else profile,
         table=table,
         task=task,
         machine=cam_machine,
@@ -210,7 +208,8 @@ def prepare(config: SimConfig) -> Prepared:
         accel_max_mm_s2=config.accel_max_mm_s2,
         resolution_mm=config.errors.setpoint_resolution_mm or None,
     )
-    servo_law(profile, **law_inputs(config, 6))  # a refused servo parameter stops the run here, not at tick 0
+    if profile.setpoints != 'external':
+        servo_law(profile, **law_inputs(config, 6))  # a refused servo parameter stops the run here, not at tick 0
     return Prepared(config, task, machine, table, theoretical, follower, profile)
 
 
@@ -388,6 +387,12 @@ def simulate(config: SimConfig, progress=None, keep_ticks: bool = True) -> SimRe
     keep_ticks False streams: STREAM_BLOCKS blocks at a time are simulated, evaluated and
     dropped, so memory grows with the summary's inputs only (24 bytes a tick, not ~1.3 kB);
     the result has the same summary, bit for bit, and no ticks or errors."""
+    if load_profile(config.controller).setpoints == 'external':
+        raise InputError(
+            'controller',
+            config.controller,
+            'its set-points come from outside hexa (LinuxCNC keeps wall-clock time): hexa run --mode realtime runs it',
+        )
     with run_budget():
         if not keep_ticks:
             return _simulate_streaming(config, progress)

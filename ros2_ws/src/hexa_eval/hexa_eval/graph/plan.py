@@ -8,6 +8,7 @@ and executables are the ``ros2 run`` names.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +53,7 @@ class NodeSpec:
         """The node class for composed mode: a hexa node's, or a replacement's from its package's
         entry points (load_node_class)."""
         from hexa_cam.cam_node import Cam
+        from hexa_cnc.linuxcnc_bridge_node import LinuxcncBridge
         from hexa_cnc.path_follower_node import Follower
         from hexa_cnc.servo_node import Servo
         from hexa_eval.nodes.evaluator_node import Evaluator
@@ -61,6 +63,7 @@ class NodeSpec:
         table = {
             ('hexa_cam', 'cam'): Cam,
             ('hexa_cnc', 'path_follower'): Follower,
+            ('hexa_cnc', 'linuxcnc_bridge'): LinuxcncBridge,
             ('hexa_cnc', 'servo'): Servo,
             ('hexa_plant', 'plant'): PlantNode,
             ('hexa_eval', 'evaluator'): Evaluator,
@@ -194,13 +197,15 @@ def node_plan(
     from hexa_cnc.controller import command_interface, load_profile, servo_law
 
     profile = load_profile(c.controller)
-    if profile.setpoints == 'external':
-        raise GraphError(f'--controller {c.controller}: external set-points have no node of hexa to run them yet')
+    # The real LinuxCNC (issue 15, setpoints: external): one bridge node replaces the path follower
+    # and the six servos; it publishes the axis commands of every servo period, the plant's drive
+    # puts each axis there.
+    real = profile.setpoints == 'external'
     controller = str(Path(c.controller).resolve()) if Path(c.controller).suffix in ('.yaml', '.yml') else c.controller
     gains = dataclasses.asdict(c.gains)
-    law = servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains)
     # the plant's drive: put at the command (position) or following it (velocity, the axis model)
-    drive = 'ideal' if command_interface(law) == 'position' else 'pid'
+    interface = 'position' if real else command_interface(servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains))
+    drive = 'ideal' if interface == 'position' else 'pid'
     # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
     # the evaluator (stamps diagnostics with the ticks it evaluated) never read it, and each
     # /clock reader is one more process woken every tick, so they do not subscribe.
@@ -247,8 +252,26 @@ def node_plan(
             },
         ),
     ]
+    if real:
+        if mode != 'realtime':
+            raise GraphError(f'--controller {c.controller}: LinuxCNC keeps wall-clock time: run with --mode realtime')
+        specs[1] = NodeSpec(
+            'linuxcnc_bridge',
+            'hexa_cnc',
+            'linuxcnc_bridge',
+            {
+                **no_clock,
+                'task': c.task,
+                'machine': c.controller_machine or c.machine,
+                'feed_m_min': float(c.feed_m_min or 0.0),
+                'T_p_s': c.T_p_s,
+                'T_s_s': c.T_s_s,
+                'planner_json': json.dumps(profile.planner),
+                'mode': mode,
+            },
+        )
     g = c.gains
-    for i in range(1, 7):
+    for i in range(1, 7) if not real else ():
         specs.append(
             NodeSpec(
                 f'servo_{i}',
@@ -270,6 +293,7 @@ def node_plan(
                 },
             )
         )
+    servo_readers = 0 if real else 1 if shared_servo_input else 6  # of /hexa/joint_states
     plant = {
         **sim,
         'machine': c.machine,
@@ -277,10 +301,9 @@ def node_plan(
         'T_p_s': c.T_p_s,
         'T_s_s': c.T_s_s,
         'servo': drive,
-        'command_interface': command_interface(law),
+        'command_interface': interface,
         'fkp': c.fkp,
-        'expected_readers': ((1 + JOINT_STATE_OBSERVERS) if shared_servo_input else JOINT_STATE_READERS)
-        + (bag_dir is not None),
+        'expected_readers': servo_readers + JOINT_STATE_OBSERVERS + (bag_dir is not None),
         'expected_observers': TOOL_POSE_READERS + (bag_dir is not None),
         'fkp_batch': fkp_batch,
         'mode': mode,
@@ -299,7 +322,19 @@ def node_plan(
     )
     if bag_dir is not None:
         specs.append(
-            NodeSpec('recorder', 'hexa_eval', 'recorder', {'bag_dir': str(bag_dir), 'required': recorded_topics(mode)})
+            NodeSpec(
+                'recorder',
+                'hexa_eval',
+                'recorder',
+                {
+                    'bag_dir': str(bag_dir),
+                    # linuxcnc-real: no follower, so no set-point block streams
+                    # no servos with a real LinuxCNC: no set-point readers, no abort writer
+                    'required': [
+                        t for t in recorded_topics(mode) if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
+                    ],
+                },
+            )
         )
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')

@@ -544,7 +544,9 @@ def test_node_cycle_and_gain_ranges_are_the_core_limits():
                 limit = shared[spec.name]
                 assert (spec.low, spec.high) == (limit.low, limit.high), (module.__name__, spec.name)
                 seen += 1
-    assert seen == 4 + 3 + 4  # T_p in four nodes, T_s in three, the four gains in the servo
+    # T_p in four nodes, T_s in three, the four gains in the servo and in the follower (which builds the
+    # run's law to know whether it takes the set-points' accelerations)
+    assert seen == 4 + 3 + 4 + 4
 
 
 def test_a_port_that_accepts_but_never_answers_is_one_line_within_the_timeout():

@@ -26,12 +26,16 @@ base = SimConfig(task=sys.argv[1])
 for config in (base, base.replace(errors=ErrorModel.off()), base.replace(servo='pid')):
     simulate(config)
 simulate(base.replace(servo='pid', axis_model='second_order'))
-print(json.dumps({**kernels.kernel_report(kernels), **kernels.kernel_report(polyline_kernel)}))
+simulate(base.replace(controller='linuxcnc'))
+from hexa_cnc import tp_kernels
+report = {**kernels.kernel_report(kernels), **kernels.kernel_report(polyline_kernel)}
+print(json.dumps({**report, **kernels.kernel_report(tp_kernels)}))
 """
 
 PLANT_KERNELS = {'ikp', 'motion', 'newton', 'quaternions', 'first_order_axes', 'second_order_axes'}
 POLYLINE_KERNELS = {'deviation_in_window', 'deviation_from_table'}
 CHECK_KERNELS = {'measures'}
+TP_KERNELS = {'run_cycles'}  # the linuxcnc profile's planner
 
 
 def run(code, cache_dir, *args):
@@ -43,16 +47,17 @@ def run(code, cache_dir, *args):
 
 def test_a_run_after_warm_up_compiles_no_kernel(tmp_path):
     cold = run(WARM_UP, tmp_path)
-    assert set(cold) == PLANT_KERNELS | POLYLINE_KERNELS | CHECK_KERNELS
+    assert set(cold) == PLANT_KERNELS | POLYLINE_KERNELS | CHECK_KERNELS | TP_KERNELS
     assert set(cold.values()) == {'compiled'}  # an empty cache: every kernel compiled here
     indexes = {p.name.split('-')[0] for p in tmp_path.glob('*/*.nbi')}
     assert (
         {f'kernels.{k}' for k in PLANT_KERNELS}
         | {f'polyline_kernel.{k}' for k in POLYLINE_KERNELS}
         | {f'check_kernels.{k}' for k in CHECK_KERNELS}
+        | {f'tp_kernels.{k}' for k in TP_KERNELS}
     ) <= indexes
 
     runs = run(RUNS, tmp_path, SHORT_LINE)
     used = {k for k, v in runs.items() if v != 'unused'}
-    assert used >= PLANT_KERNELS | {'deviation_in_window'}  # what a run calls
+    assert used >= PLANT_KERNELS | {'deviation_in_window'} | TP_KERNELS  # what the runs call
     assert {k: v for k, v in runs.items() if k in used} == dict.fromkeys(used, 'cached')

@@ -44,7 +44,7 @@ EXPECTED = {
         ('', {'cad_resolution_mm': ERROR_LIMITS['cad_resolution_mm']}),
     ],
     'path_follower': [
-        ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2', 'controller', 'servo')),
+        ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2', 'controller', 'servo', 'task', 'machine', 'feed_m_min')),
         ('', {'setpoint_resolution_mm': ERROR_LIMITS['setpoint_resolution_mm']}),
         ('', GAIN_LIMITS),
     ],

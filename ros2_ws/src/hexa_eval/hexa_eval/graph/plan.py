@@ -204,7 +204,11 @@ def node_plan(
     controller = str(Path(c.controller).resolve()) if Path(c.controller).suffix in ('.yaml', '.yml') else c.controller
     gains = dataclasses.asdict(c.gains)
     # the plant's drive: put at the command (position) or following it (velocity, the axis model)
-    interface = 'position' if real else command_interface(servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains))
+    interface = (
+        'position'
+        if real
+        else command_interface(servo_law(profile, n_axes=1, T_s_s=c.T_s_s, servo=c.servo, gains=gains))
+    )
     drive = 'ideal' if interface == 'position' else 'pid'
     # Every node that reads the clock runs on /clock in lock-step. The cam (publishes once) and
     # the evaluator (stamps diagnostics with the ticks it evaluated) never read it, and each
@@ -331,7 +335,9 @@ def node_plan(
                     # linuxcnc-real: no follower, so no set-point block streams
                     # no servos with a real LinuxCNC: no set-point readers, no abort writer
                     'required': [
-                        t for t in recorded_topics(mode) if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
+                        t
+                        for t in recorded_topics(mode)
+                        if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
                     ],
                 },
             )

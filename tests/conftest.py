@@ -19,3 +19,25 @@ def ros_context():
     rclpy.init(context=ctx, domain_id=fresh_domain_id())
     yield ctx
     rclpy.shutdown(context=ctx)
+
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        'markers', 'requires_linuxcnc: needs LinuxCNC 2.9 (Debian linuxcnc-uspace): its interpreter module'
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked requires_linuxcnc are skipped, with the one-line reason, on a machine without
+    LinuxCNC's interpreter (hexa_cam.linuxcnc_interpreter); every other test runs there."""
+    marked = [item for item in items if item.get_closest_marker('requires_linuxcnc')]
+    if not marked:
+        return
+    from hexa_cam.linuxcnc_interpreter import unavailable_reason
+
+    why = unavailable_reason()
+    if why is not None:
+        skip = pytest.mark.skip(reason=f'LinuxCNC absent: {why}')
+        for item in marked:
+            item.add_marker(skip)

@@ -27,6 +27,8 @@ from hexa_ros.sim_time import setup_sim_time
 PARAMS = [
     ParamSpec.of('task', SIM_LIMITS['task'], 'paper-line', 'built-in task name or task/G-code file path'),
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'built-in machine name or machine YAML path'),
+    ParamSpec.of('interpreter', SIM_LIMITS['interpreter'], 'hexa', 'G-code front end: hexa or linuxcnc'),
+    ParamSpec.of('ini', SIM_LIMITS['ini'], None, "LinuxCNC INI of interpreter linuxcnc ('': none)", unset=''),
     ParamSpec.of(
         'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
     ),
@@ -50,7 +52,9 @@ class Cam(Node):
         super().__init__('cam', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         p = declare_all(self, PARAMS)
-        task = load_task(p['task'], feed_m_min=p['feed_m_min'] or None)
+        task = load_task(
+            p['task'], feed_m_min=p['feed_m_min'] or None, interpreter=p['interpreter'], ini=p['ini'] or None
+        )
         machine = load_machine(p['machine'])
         check_task(task, machine)
         # The same calls as hexa_eval.runner.prepare (the CAD precision is an error source).

@@ -70,11 +70,18 @@ def _builtin_task(name: str, feed_m_min) -> Task:
     return task_from_yaml(builtin_task_text(name), f'{name}.yaml', feed_m_min=feed_m_min)
 
 
-def load_task(name_or_path, *, feed_m_min=None) -> Task:
+INTERPRETERS = ('hexa', 'linuxcnc')
+
+
+def load_task(name_or_path, *, feed_m_min=None, interpreter: str = 'hexa', ini=None) -> Task:
     """A built-in task by name, a YAML task file, or a G-code file (.nc .ngc .gcode .tap).
 
-    ``feed_m_min`` replaces the feedrate of every cutting (non-rapid) segment.
+    ``feed_m_min`` replaces the feedrate of every cutting (non-rapid) segment. ``interpreter``
+    chooses the G-code front end: 'hexa' (hexa_cam.gcode) or 'linuxcnc' (LinuxCNC's own
+    interpreter, hexa_cam.linuxcnc_interpreter, with the [RS274NGC] settings of ``ini``).
     """
+    if interpreter not in INTERPRETERS:
+        raise TaskError(f'interpreter {interpreter!r}: expected one of {", ".join(INTERPRETERS)}')
     text = str(name_or_path)
     if not isinstance(name_or_path, Path) and text in builtin_tasks():
         return _builtin_task(text, feed_m_min)
@@ -84,7 +91,12 @@ def load_task(name_or_path, *, feed_m_min=None) -> Task:
     path = Path(text)
     suffix = path.suffix.lower()
     if suffix in _GCODE_SUFFIXES:
-        task = load_gcode(path)
+        if interpreter == 'linuxcnc':
+            from hexa_cam.linuxcnc_interpreter import load_linuxcnc
+
+            task = load_linuxcnc(path, ini=ini)
+        else:
+            task = load_gcode(path)
         if feed_m_min is None:
             return task
         return build(Reader(YamlSource(None, str(path), {})), apply_feed(task.to_document(), feed_m_min), str(path))

@@ -123,6 +123,7 @@ AXIS_MODELS = ('first_order', 'second_order')
 #: The plant's built-in FKP solvers (hexa_plant.fkp.make_fkp_solver; or 'module.path:ClassName').
 FKP_SOLVERS = ('tracking', 'newton', 'exact')
 DERIVATIVES = ('analytic', 'finite', 'positions_only', 'zero_accelerations')  # hexa_cam.setpoints.DERIVATIVES
+INTERPRETERS = ('hexa', 'linuxcnc')  # hexa_cam.task.INTERPRETERS: the G-code front ends
 
 #: SimConfig's own fields (seconds, m/min, mm, µm as in SimConfig; hexa_eval.runner.SimConfig checks
 #: them). The nodes (hexa_cam / hexa_cnc / hexa_plant / hexa_eval *_node.py) declare their
@@ -143,6 +144,8 @@ SIM_LIMITS: dict[str, Limit] = {
     'derivatives': Limit(str, choices=DERIVATIVES, help='set-point rates'),
     'accel_max_mm_s2': Limit(float, 0.0, 1e9, 'mm/s²', 'order 21 fixed acceleration', low_open=True, nullable=True),
     'tolerance_um': Limit(float, 0.0, 1e6, 'µm', 'surface-finish tolerance'),
+    'interpreter': Limit(str, choices=INTERPRETERS, help='G-code front end (hexa_cam.gcode or LinuxCNC)'),
+    'ini': Limit(str, nullable=True, help="LinuxCNC INI whose [RS274NGC] settings the interpreter uses"),
 }
 #: The PID gains (hexa_cnc servo_node's parameter ranges).
 GAIN_LIMITS: dict[str, Limit] = {

@@ -86,6 +86,8 @@ class SimConfig:
     controller_machine: str | None = None  # the CNC's model (CAM IKP); None: the nominal machine
     controller: str = 'paper'  # the controller profile (hexa_cnc.controller): built-in name or YAML
     fkp: str = 'tracking'  # the plant's FKP solver (hexa_plant.fkp.make_fkp_solver): built-in or module:Class
+    interpreter: str = 'hexa'  # G-code front end: 'hexa' (hexa_cam.gcode) or 'linuxcnc' (LinuxCNC's own)
+    ini: str | None = None  # the LinuxCNC INI of interpreter 'linuxcnc' ([RS274NGC] settings)
 
     def __post_init__(self):
         # Every field within hexa_eval.inputs.SIM_LIMITS (coerced to its declared type), the groups
@@ -170,7 +172,12 @@ def prepare(config: SimConfig) -> Prepared:
     from hexa_cam.feed_plan import plan_feed
 
     auto, programmed = auto_feed(config.feed_m_min)
-    task = load_task(config.task, feed_m_min=programmed if auto else config.feed_m_min)
+    task = load_task(
+        config.task,
+        feed_m_min=programmed if auto else config.feed_m_min,
+        interpreter=config.interpreter,
+        ini=config.ini,
+    )
     machine = load_machine(config.machine)
     if auto:  # the highest feed the legs hold, never above the programmed F ('auto:F' or the task's)
         task = plan_feed(task, machine).task

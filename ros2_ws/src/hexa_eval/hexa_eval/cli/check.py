@@ -12,7 +12,7 @@ import json
 import math
 from pathlib import Path
 
-from hexa_eval.cli.options import check_dir
+from hexa_eval.cli.options import add_interpreter_options, check_dir, interpreter_settings
 from hexa_eval.exceptions import UsageError
 
 EXIT_FEASIBLE, EXIT_INFEASIBLE = 0, 1
@@ -56,6 +56,7 @@ def register(sub):
         'Exit 0 feasible, 1 infeasible, 2 bad input. docs/check.md.',
     )
     p.add_argument('task', help='built-in task, a task YAML or a G-code file')
+    add_interpreter_options(p)
     p.add_argument('--machine', default='paper', help='built-in machine (paper, compact) or a machine YAML')
     p.add_argument(
         '--feed',
@@ -87,6 +88,7 @@ def cmd_check(args) -> int:
     from hexa_cam.task import load_task
     from hexa_plant.config import load_machine
 
+    front_end = interpreter_settings(args)
     auto, feed = parse_feed(args.feed)
     dt_s = _number('--dt', args.dt, *DT_MS_RANGE) / 1e3
     tp_s = _number('--tp', args.tp, *TP_MS_RANGE) / 1e3
@@ -97,7 +99,7 @@ def cmd_check(args) -> int:
             raise UsageError(f'--table {args.table}: is a directory (a CSV file is written)')
         check_dir('--table', Path(args.table).absolute().parent)
     machine = load_machine(args.machine)
-    task = load_task(args.task, feed_m_min=feed)
+    task = load_task(args.task, feed_m_min=feed, **front_end)
     plan = programmed = None
     if auto:
         import sys

@@ -76,6 +76,7 @@ def sim_config(args):
             servo=args.servo,
             controller_machine=getattr(args, 'controller_machine', None),
             controller=getattr(args, 'controller', None) or 'paper',
+            **interpreter_settings(args),
             **values,
         ).replace(**settings)
         cross_check(config)
@@ -114,8 +115,39 @@ def option_labels(exc, sources: dict) -> str:
     return ', '.join(sources[n] for n in names if n in sources) or exc.name
 
 
+def add_interpreter_options(p: argparse.ArgumentParser):
+    """--interpreter and --ini: which G-code front end reads a program (hexa_cam.task.load_task)."""
+    p.add_argument(
+        '--interpreter',
+        choices=('hexa', 'linuxcnc'),
+        default='hexa',
+        help="G-code front end: hexa's own (hexa_cam.gcode, default) or LinuxCNC's interpreter",
+    )
+    p.add_argument('--ini', metavar='FILE', default=None, help='LinuxCNC INI for --interpreter linuxcnc')
+
+
+def interpreter_settings(args) -> dict:
+    """{'interpreter', 'ini'} of --interpreter / --ini, checked before any work (one line, exit 2)."""
+    from pathlib import Path
+
+    interpreter = getattr(args, 'interpreter', 'hexa') or 'hexa'
+    ini = getattr(args, 'ini', None)
+    if ini is not None and interpreter != 'linuxcnc':
+        raise UsageError(f'--ini {ini}: an INI is read by LinuxCNC\'s interpreter only (add --interpreter linuxcnc)')
+    if ini is not None and not Path(ini).is_file():
+        raise UsageError(f'--ini {ini}: no such INI file')
+    if interpreter == 'linuxcnc':
+        from hexa_cam.linuxcnc_interpreter import unavailable_reason
+
+        why = unavailable_reason()
+        if why is not None:
+            raise UsageError(f'--interpreter linuxcnc: {why}')
+    return {'interpreter': interpreter, 'ini': ini}
+
+
 def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True):
     p.add_argument('task', help='built-in task (paper-line, paper-arc, ...), a task YAML or a G-code file')
+    add_interpreter_options(p)
     p.add_argument('--machine', default='paper', help='built-in machine (paper, compact) or a machine YAML')
     p.add_argument(
         '--controller-machine',

@@ -85,7 +85,7 @@ def write_plots(result, folder: Path) -> list:
     from hexa_cam.feed_plan import auto_feed
 
     auto, programmed = auto_feed(c.feed_m_min)
-    task = load_task(c.task, feed_m_min=programmed)
+    task = load_task(c.task, feed_m_min=programmed, interpreter=c.interpreter, ini=c.ini)
     nominal = task.evaluate(np.linspace(0.0, task.duration_s, 2000)).position_mm
     second = plot_path_exaggerated(nominal, result.ticks.position_mm, e.eps_vec_um, folder / f'{stem}-path.png')
     return [first, second]

@@ -221,6 +221,8 @@ def node_plan(
                 **no_clock,
                 'task': c.task,
                 'machine': c.controller_machine or c.machine,
+                'interpreter': c.interpreter,
+                'ini': c.ini or '',
                 'feed_m_min': float(c.feed_m_min or 0.0),
                 'T_p_s': c.T_p_s,
                 'T_c_s': float(c.T_c_s or 0.0),

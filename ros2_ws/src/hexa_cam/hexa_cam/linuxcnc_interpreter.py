@@ -34,6 +34,9 @@ from pathlib import Path
 from hexa_cam.exceptions import TaskError
 
 MM_PER_INCH = 25.4
+# The gcode module hands every length in inches (mm / 25.4): back in mm, a value is rounded to this
+# many decimals (0.1 pm), so that a program's 500 is 500.0 again, not 500.00000000000006.
+MM_DECIMALS = 10
 # Where Debian's linuxcnc-uspace installs the interpreter module (CPython 3.11 build); HEXA_LINUXCNC_GCODE
 # names another build.
 GCODE_MODULE_GLOBS = (
@@ -373,7 +376,7 @@ def _translated(p, g5x, g92, rotation_deg, tlo):
     """Machine coordinates (mm, deg) of a canon position (inch, deg), as emccanon's from_prog."""
     x, y, z, a, b, c, u, v, w = p
     lin = [x, y, z, u, v, w]
-    lin = [q * MM_PER_INCH for q in lin]
+    lin = [_mm(q) for q in lin]
     x, y, z, u, v, w = lin
     x, y, z, u, v, w = x + g92[0], y + g92[1], z + g92[2], u + g92[6], v + g92[7], w + g92[8]
     a, b, c = a + g92[3], b + g92[4], c + g92[5]
@@ -385,9 +388,13 @@ def _translated(p, g5x, g92, rotation_deg, tlo):
     return (x + tlo[0], y + tlo[1], z + tlo[2]), (a + tlo[3], b + tlo[4], c + tlo[5]), (u, v, w)
 
 
+def _mm(inch: float) -> float:
+    return round(inch * MM_PER_INCH, MM_DECIMALS)
+
+
 def _offsets(p):
     """A canon offset (inch for lengths, deg for angles) in mm / deg."""
-    return tuple(q * MM_PER_INCH if i not in (3, 4, 5) else q for i, q in enumerate(p))
+    return tuple(_mm(q) if i not in (3, 4, 5) else q for i, q in enumerate(p))
 
 
 class _Translator:
@@ -432,7 +439,7 @@ class _Translator:
         self.fail(line, message)
 
     def _feed_rate(self, line, rate):
-        self.feed_mm_min = rate * MM_PER_INCH
+        self.feed_mm_min = _mm(rate)
 
     def _feed_mode(self, line, mode):
         # ``line`` is the line whose moves ran in ``mode`` (see _Canon.next_line)

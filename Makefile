@@ -15,7 +15,7 @@ KERNELS := $(foreach f,hexa_plant/hexa_plant/kernels.py hexa_plant/hexa_plant/ch
 # Never leave loopback (see README, "Networking").
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup build demo docs lint test bench clean
+.PHONY: all setup build demo docs lint test bench clean linuxcnc
 
 all: build
 
@@ -66,6 +66,15 @@ test: build
 
 bench: build
 	for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+# LinuxCNC 2.9 (Debian's linuxcnc-uspace) for --interpreter linuxcnc: installed as root or with sudo;
+# otherwise one line says how (everything else works without it; its tests are skipped).
+LINUXCNC_APT := apt-get install -y --no-install-recommends linuxcnc-uspace
+linuxcnc:
+	@if dpkg -s linuxcnc-uspace >/dev/null 2>&1; then echo "linuxcnc-uspace is installed"; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(LINUXCNC_APT); \
+	elif sudo -n true 2>/dev/null; then sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive $(LINUXCNC_APT); \
+	else echo "LinuxCNC not installed (needs root): ask an administrator for 'sudo $(LINUXCNC_APT)'"; fi
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log

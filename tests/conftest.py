@@ -21,7 +21,6 @@ def ros_context():
     rclpy.shutdown(context=ctx)
 
 
-
 def pytest_configure(config):
     config.addinivalue_line(
         'markers', 'requires_linuxcnc: needs LinuxCNC 2.9 (Debian linuxcnc-uspace): its interpreter module'
@@ -41,3 +40,11 @@ def pytest_collection_modifyitems(config, items):
         skip = pytest.mark.skip(reason=f'LinuxCNC absent: {why}')
         for item in marked:
             item.add_marker(skip)
+        config._linuxcnc_absent = why
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    why = getattr(config, '_linuxcnc_absent', None)
+    if why:
+        n = sum('LinuxCNC absent' in str(r.longrepr) for r in terminalreporter.stats.get('skipped', []))
+        terminalreporter.write_line(f'{n} LinuxCNC tests skipped: {why}')

@@ -187,9 +187,7 @@ def test_the_users_parameter_file_is_not_written(tmp_path):
 
 def test_the_ini_subroutine_path_is_honoured(tmp_path):
     (tmp_path / 'subs').mkdir()
-    (tmp_path / 'subs' / 'square.ngc').write_text(
-        'o<square> sub\nG1 X#1 F600\nG1 Y#1\no<square> endsub\nM2\n'
-    )
+    (tmp_path / 'subs' / 'square.ngc').write_text('o<square> sub\nG1 X#1 F600\nG1 Y#1\no<square> endsub\nM2\n')
     ini = tmp_path / 'm.ini'
     ini.write_text('[RS274NGC]\nPARAMETER_FILE = m.var\nSUBROUTINE_PATH = subs\n')
     path = write(tmp_path, 'G21 G90\nG0 X0 Y0 Z10\no<square> call [25]\nM2\n')
@@ -229,7 +227,9 @@ def g17_programs(draw):
     return '\n'.join(lines) + '\n'
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 @given(g17_programs())
 def test_both_front_ends_agree_where_both_accept(tmp_path, text):
     path = write(tmp_path, text)
@@ -243,3 +243,20 @@ def test_both_front_ends_agree_where_both_accept(tmp_path, text):
         theirs = None
     if ours is not None and theirs is not None:
         assert_same_document(theirs, ours)
+
+
+def test_a_yaml_task_names_its_program_and_interpreter(tmp_path):
+    write(tmp_path, 'G21 G90\n#<x> = 700\nG0 X500 Y20 Z1200\nG1 X#<x> F30000\nM2\n', 'part.ngc')
+    (tmp_path / 'hexa.ini').write_text('[RS274NGC]\nPARAMETER_FILE = hexa.var\n')
+    task_yaml = tmp_path / 'part.yaml'
+    task_yaml.write_text('program: part.ngc\ninterpreter: linuxcnc\nini: hexa.ini\n')
+    task = load_task(task_yaml)
+    end = task.evaluate(np.array([task.duration_s])).position_mm[0]
+    assert_allclose(end, [700, 20, 1200], rtol=0, atol=1e-9)
+    assert task.feed_mm_s == pytest.approx(500.0, rel=1e-12)
+    (tmp_path / 'own.yaml').write_text('program: part.ngc\n')  # hexa's own front end: no parameters
+    with pytest.raises(GcodeError, match=r"part\.ngc:2:1: parameters \('#'\) are not supported"):
+        load_task(tmp_path / 'own.yaml')
+    (tmp_path / 'bad.yaml').write_text('program: part.ngc\nini: hexa.ini\n')
+    with pytest.raises(TaskError, match=r"bad\.yaml:2:6: ini: an INI is read by LinuxCNC's interpreter only"):
+        load_task(tmp_path / 'bad.yaml')

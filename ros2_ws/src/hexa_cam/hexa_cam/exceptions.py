@@ -9,7 +9,16 @@ from __future__ import annotations
 from hexa_common.exceptions import HexaError, SourceError
 from hexa_common.yaml_source import format_path
 
-__all__ = ['FeedPlanError', 'GcodeError', 'GcodeWriteError', 'OrientationError', 'PathError', 'TaskError']
+__all__ = [
+    'FeedPlanError',
+    'GcodeError',
+    'GcodeWriteError',
+    'LinuxcncAbsent',
+    'LinuxcncError',
+    'OrientationError',
+    'PathError',
+    'TaskError',
+]
 
 
 class TaskError(SourceError):
@@ -65,6 +74,30 @@ class GcodeError(TaskError):
 
     def __reduce__(self):
         return (type(self), (self.filename, self.line, self.column, self.message))
+
+
+class LinuxcncError(TaskError):
+    """A program LinuxCNC's interpreter refuses (its own message), or one hexa cannot represent;
+    one line ``file:line: message``."""
+
+    def __init__(self, filename, line, message):
+        self.filename = filename
+        self.line = line
+        self.column = None
+        self.message = message
+        ValueError.__init__(self, str(self))
+
+    def __str__(self):
+        if self.line is None:
+            return f'{self.filename}: {self.message}'
+        return f'{self.filename}:{self.line}: {self.message}'
+
+    def __reduce__(self):
+        return (type(self), (self.filename, self.line, self.message))
+
+
+class LinuxcncAbsent(TaskError):
+    """``--interpreter linuxcnc`` on a machine without LinuxCNC's interpreter module."""
 
 
 class OrientationError(HexaError, ValueError):

@@ -24,6 +24,7 @@ import glob
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -31,7 +32,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from hexa_cam.exceptions import TaskError
+from hexa_cam.exceptions import LinuxcncAbsent, LinuxcncError, TaskError
 
 MM_PER_INCH = 25.4
 # The gcode module hands every length in inches (mm / 25.4): back in mm, a value is rounded to this
@@ -39,44 +40,21 @@ MM_PER_INCH = 25.4
 MM_DECIMALS = 10
 # Where Debian's linuxcnc-uspace installs the interpreter module (CPython 3.11 build); HEXA_LINUXCNC_GCODE
 # names another build.
-GCODE_MODULE_GLOBS = (
-    '/usr/lib/python3/dist-packages/gcode.cpython-*.so',
-    '/usr/lib/python3/dist-packages/gcode*.so',
-)
+GCODE_MODULE_GLOBS = ('/usr/lib/python3/dist-packages/gcode.cpython-*.so', '/usr/lib/python3/dist-packages/gcode*.so')
 # Axes the interpreter is told the machine has when no INI says (hexa's X Y Z and tilts A B; C is
 # allowed in the program but must not move).
 DEFAULT_COORDINATES = 'XYZABC'
+# LinuxCNC's Python modules that remap code imports (in the gcode module's folder).
+LINUXCNC_PYTHON = ('pyhal.py', 'hal.py', '_hal.*.so', 'linuxcnc.*.so', 'linuxcnc_util.py')
+CHILD = Path(__file__).with_name('linuxcnc_child.py')
 # A parse that takes longer than this is stopped (an endless O-word loop).
 TIMEOUT_S = 60.0
 # CANON_PLANE of the gcode module -> hexa's plane of the arc: (name, indices of the arc's first
 # and second coordinates, index of the axis coordinate). ARC_FEED's first/second are X/Y in G17,
 # Y/Z in G19 and Z/X in G18, hexa's (u, v) of the same planes (hexa_cam.gcode._PLANES).
 _PLANES = {1: ('xy', (0, 1), 2), 2: ('yz', (1, 2), 0), 3: ('zx', (2, 0), 1)}
+NOT_PER_MINUTE = (930, 950)  # G93 inverse time, G95 per revolution (the gcode module's modal numbers)
 _PLANE_NAMES = {4: 'G17.1 (UV)', 5: 'G18.1 (WU)', 6: 'G19.1 (VW)'}
-
-
-class LinuxcncError(TaskError):
-    """A program LinuxCNC's interpreter refuses (its own message), or one hexa cannot represent;
-    one line ``file:line: message``."""
-
-    def __init__(self, filename, line, message):
-        self.filename = filename
-        self.line = line
-        self.column = None
-        self.message = message
-        ValueError.__init__(self, str(self))
-
-    def __str__(self):
-        if self.line is None:
-            return f'{self.filename}: {self.message}'
-        return f'{self.filename}:{self.line}: {self.message}'
-
-    def __reduce__(self):
-        return (type(self), (self.filename, self.line, self.message))
-
-
-class LinuxcncAbsent(TaskError):
-    """``--interpreter linuxcnc`` on a machine without LinuxCNC's interpreter module."""
 
 
 def gcode_module_path() -> str | None:
@@ -179,142 +157,6 @@ def _settings(ini_path: str | None, tmp: Path) -> dict:
 # ====================================================================== the child: the interpreter
 
 
-class _Canon:
-    """The canon object gcode.parse calls (AXIS's GLCanon protocol): every call becomes an event;
-    the line number of each is the interpreter's sequence number (next_line)."""
-
-    def __init__(self, settings: dict, progress_fd: int | None):
-        self.parameter_file = settings['parameter_file']
-        self._mask = settings['axis_mask']
-        self._units = settings['length_units']
-        self._fd = progress_fd
-        self.lineno = 0
-        self._feed_mode = 940
-        self.events = []
-
-    def _add(self, *event):
-        self.events.append((self.lineno,) + event)
-
-    # -- motion and the state it depends on
-    def next_line(self, state):
-        # The modal feed mode (G93/G94/G95 as 930/940/950): the gcode module has no canon call for it,
-        # and the state it gives with a line is the one the previous line left: the mode of its moves.
-        if state.feed_mode != self._feed_mode:
-            self._feed_mode = state.feed_mode
-            self._add('feed_mode', state.feed_mode)
-        self.lineno = state.sequence_number
-        if self._fd is not None:
-            os.write(self._fd, b'%d\n' % self.lineno)
-
-    def straight_traverse(self, *p):
-        self._add('traverse', p)
-
-    def straight_feed(self, *p):
-        self._add('feed', p)
-
-    def arc_feed(self, *p):
-        self._add('arc', p)
-
-    def straight_probe(self, *p):
-        self._add('refuse', 'probing (G38) is not supported: hexa does not simulate contact')
-
-    def rigid_tap(self, *p):
-        self._add('refuse', 'rigid tapping (G33.1) is not supported: it needs a spindle-synchronised axis')
-
-    def set_feed_rate(self, rate):
-        self._add('feed_rate', rate)
-
-    def set_plane(self, plane):
-        self._add('plane', plane)
-
-    def set_g5x_offset(self, index, *p):
-        self._add('g5x', p)
-
-    def set_g92_offset(self, *p):
-        self._add('g92', p)
-
-    def set_xy_rotation(self, theta):
-        self._add('rotation', theta)
-
-    def tool_offset(self, *p):
-        self._add('tool_offset', p)
-
-    # -- what does not move the tool
-    def comment(self, text):
-        pass
-
-    def message(self, text):
-        pass
-
-    def dwell(self, seconds):
-        pass
-
-    def change_tool(self, tool):
-        pass
-
-    def set_spindle_rate(self, *a):
-        pass
-
-    def set_traverse_rate(self, *a):
-        pass
-
-    def select_plane(self, *a):
-        pass
-
-    def user_defined_function(self, *a):
-        pass
-
-    def check_abort(self):
-        return False
-
-    # -- what the interpreter asks of the machine
-    def get_external_length_units(self):
-        return self._units
-
-    def get_external_angular_units(self):
-        return 1.0
-
-    def get_axis_mask(self):
-        return self._mask
-
-    def get_block_delete(self):
-        return False  # the switch is off, as in hexa's front end: a /-line is executed
-
-    def get_tool(self, pocket):
-        return (-1,) + (0.0,) * 12 + (0,)
-
-    def __getattr__(self, name):
-        # A canon call this class does not know (a newer gcode module): it does not move the tool.
-        if name.startswith('__'):
-            raise AttributeError(name)
-        return lambda *a: None
-
-
-def _child(program: str, settings_json: str, progress_fd: int) -> int:
-    """Run gcode.parse on one program; print {'result', 'line', 'message', 'events'} as JSON."""
-    import importlib.machinery
-    import importlib.util
-
-    settings = json.loads(settings_json)
-    loader = importlib.machinery.ExtensionFileLoader('gcode', settings['module'])
-    spec = importlib.util.spec_from_file_location('gcode', settings['module'], loader=loader)
-    gcode = importlib.util.module_from_spec(spec)
-    loader.exec_module(gcode)
-    sys.modules['gcode'] = gcode  # the interpreter's embedded Python (remaps) imports it by name
-    os.environ['INI_FILE_NAME'] = settings['ini']
-    os.chdir(settings['cwd'])
-    canon = _Canon(settings, progress_fd)
-    result, line = gcode.parse(program, canon, list(settings['initcodes']))
-    message = gcode.strerror(result) if result > gcode.MIN_ERROR else ''
-    # The line of an error: the gcode module delivers the interpreter's current sequence number
-    # (next_line) once more when it stops; parse's own number is one past it after a read error.
-    out = {'result': result, 'error': result > gcode.MIN_ERROR, 'line': canon.lineno, 'message': message}
-    out['events'] = canon.events
-    sys.stdout.write(json.dumps(out))
-    sys.stdout.flush()
-    return 0
-
-
 def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> dict:
     """The canonical events of a program through LinuxCNC's interpreter (in a child process).
 
@@ -331,16 +173,14 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
         settings = _settings(ini, Path(tmp))
         settings['module'] = module
         read_fd, write_fd = os.pipe()
-        env = dict(os.environ)
-        env['PYTHONPATH'] = os.pathsep.join(p for p in sys.path if p)
+        settings['python_dir'] = _linuxcnc_python(Path(tmp), module)
         try:
             proc = subprocess.Popen(
-                [sys.executable, __file__, str(program.resolve()), json.dumps(settings), str(write_fd)],
+                [sys.executable, '-I', str(CHILD), str(program.resolve()), json.dumps(settings), str(write_fd)],
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 pass_fds=(write_fd,),
-                env=env,
             )
         finally:
             os.close(write_fd)
@@ -350,7 +190,9 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
             proc.kill()
             proc.communicate()
             os.close(read_fd)
-            raise LinuxcncError(str(path), None, f"LinuxCNC's interpreter did not finish within {timeout_s:g} s") from None
+            raise LinuxcncError(
+                str(path), None, f"LinuxCNC's interpreter did not finish within {timeout_s:g} s"
+            ) from None
         with os.fdopen(read_fd, 'rb') as progress:
             lines = progress.read().split()
         last = int(lines[-1]) if lines else None
@@ -366,7 +208,27 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
         # The crash is in a line the interpreter had not reported yet: after the last it did.
         where = f'after line {last}' if last else 'before its first line'
         raise LinuxcncError(str(path), None, f"LinuxCNC's interpreter {why} {where}{hint}")
-    return json.loads(out)
+    run = json.loads(out)
+    if run['error'] and not run['line']:
+        # Refused before the program's first line: the INI's set-up (a remap's Python module, a
+        # start-up code) failed, and LinuxCNC said why on stderr.
+        said = [ln.strip() for ln in err.decode(errors='replace').splitlines() if ln.strip()]
+        causes = [ln for ln in said if re.match(r'\w+(Error|Exception): ', ln)]
+        if said:
+            run['message'] += f' (LinuxCNC at start-up: {"; ".join(causes[-1:] + said[-1:])})'
+    return run
+
+
+def _linuxcnc_python(tmp: Path, module: str) -> str:
+    """A folder holding links to LinuxCNC's own Python modules (hal, pyhal, linuxcnc), next to its gcode
+    module, for the Python of an INI's remaps; the rest of the system's site-packages stays out."""
+    folder = tmp / 'linuxcnc-python'
+    folder.mkdir()
+    source = Path(module).parent
+    for pattern in LINUXCNC_PYTHON:
+        for path in source.glob(pattern):
+            (folder / path.name).symlink_to(path)
+    return str(folder)
 
 
 # ====================================================================== events -> task document
@@ -444,7 +306,7 @@ class _Translator:
     def _feed_mode(self, line, mode):
         # ``line`` is the line whose moves ran in ``mode`` (see _Canon.next_line)
         self.feed_mode = mode
-        if mode != 940 and self.last_cut_line == line:
+        if mode in NOT_PER_MINUTE and self.last_cut_line == line:
             self._cutting(line)
 
     def _plane(self, line, plane):
@@ -498,7 +360,7 @@ class _Translator:
 
     def _cutting(self, line):
         self.last_cut_line = line
-        if self.feed_mode != 940:
+        if self.feed_mode in NOT_PER_MINUTE:
             self.fail(line, 'only feed in units per minute (G94) is supported (inverse time G93, per revolution G95)')
         if not self.feed_mm_min:
             self.fail(line, 'feed move at feed rate 0')
@@ -545,32 +407,47 @@ class _Translator:
 
 
 def linuxcnc_to_document(
-    path, *, ini: str | None = None, name: str | None = None, rapid_m_min: float | None = None
+    path,
+    *,
+    ini: str | None = None,
+    name: str | None = None,
+    rapid_m_min: float | None = None,
+    timeout_s: float = TIMEOUT_S,
 ) -> dict:
     """A program through LinuxCNC's interpreter -> the task document (hexa_cam.document form)."""
     from hexa_cam import gcode as hexa_gcode
 
     filename = str(path)
     rapid = hexa_gcode.RAPID_M_MIN if rapid_m_min is None else float(rapid_m_min)
-    run = interpret(path, ini=ini)
+    run = interpret(path, ini=ini, timeout_s=timeout_s)
     translator = _Translator(filename)
     translator.run(run['events'])  # the moves up to a refusal are checked first: hexa's reasons come first
     if run['error']:
-        raise LinuxcncError(filename, run['line'], run['message'] or f'error {run["result"]}')
+        # line 0: before the program's first line (the INI's set-up, a start-up code)
+        raise LinuxcncError(filename, run['line'] or None, run['message'] or f'error {run["result"]}')
     if translator.position is None or not translator.moves:
         last = run['events'][-1][0] if run['events'] else None
         raise LinuxcncError(filename, last, 'program has no move (the task needs at least one segment)')
     if not any(not mv.rapid for mv in translator.moves):
         last = translator.moves[-1].line
         raise LinuxcncError(filename, last, 'program has no feed move (G1, G2, G3): only rapids')
-    return hexa_gcode._document(translator.moves, translator.start, name or hexa_gcode._task_name(filename), filename, rapid)
+    return hexa_gcode._document(
+        translator.moves, translator.start, name or hexa_gcode._task_name(filename), filename, rapid
+    )
 
 
-def load_linuxcnc(path, *, ini: str | None = None, name: str | None = None, rapid_m_min: float | None = None):
+def load_linuxcnc(
+    path,
+    *,
+    ini: str | None = None,
+    name: str | None = None,
+    rapid_m_min: float | None = None,
+    timeout_s: float = TIMEOUT_S,
+):
     """A program through LinuxCNC's interpreter -> Task (what load_task does for interpreter='linuxcnc')."""
     from hexa_cam.motion import task_from_document
 
-    doc = linuxcnc_to_document(path, ini=ini, name=name, rapid_m_min=rapid_m_min)
+    doc = linuxcnc_to_document(path, ini=ini, name=name, rapid_m_min=rapid_m_min, timeout_s=timeout_s)
     try:
         return task_from_document(doc, source=str(path))
     except TaskError as exc:
@@ -581,7 +458,3 @@ def load_linuxcnc(path, *, ini: str | None = None, name: str | None = None, rapi
             line = int(doc['segments'][segment]['source'].rpartition(':')[2])
             raise LinuxcncError(str(path), line, message) from None
         raise LinuxcncError(str(path), None, message) from None
-
-
-if __name__ == '__main__':
-    sys.exit(_child(sys.argv[1], sys.argv[2], int(sys.argv[3])))

@@ -112,4 +112,33 @@ def load_task(name_or_path, *, feed_m_min=None, interpreter: str = 'hexa', ini=N
         )
     if not path.exists():
         raise TaskError(f'{text}: no such task file')
-    return from_source(_parsed(lambda: read_yaml(path, TaskError), text), str(path), feed_m_min)
+    src = _parsed(lambda: read_yaml(path, TaskError), text)
+    if isinstance(src.value, dict) and 'program' in src.value:
+        return _program_task(src, path, feed_m_min, interpreter, ini)
+    return from_source(src, str(path), feed_m_min)
+
+
+_PROGRAM_KEYS = ('program', 'interpreter', 'ini')
+
+
+def _program_task(src: YamlSource, path: Path, feed_m_min, interpreter, ini) -> Task:
+    """A YAML task that names a G-code program: ``program: part.ngc``, with ``interpreter: linuxcnc``
+    and ``ini: machine.ini`` if wanted (paths relative to the YAML file; its keys win over the caller's)."""
+    doc = src.value
+    for key in doc:
+        if key not in _PROGRAM_KEYS:
+            raise src.unknown_key((), key, _PROGRAM_KEYS, TaskError)
+    for key in _PROGRAM_KEYS:
+        if key in doc and not (isinstance(doc[key], str) and doc[key].strip()):
+            raise src.error((key,), f'expected a file name, got {short_repr(doc[key])}', TaskError)
+    program = path.parent / doc['program']
+    if program.suffix.lower() not in _GCODE_SUFFIXES:
+        raise src.error(('program',), f'expected a G-code file ({", ".join(_GCODE_SUFFIXES)})', TaskError)
+    interpreter = doc.get('interpreter', interpreter)
+    if interpreter not in INTERPRETERS:
+        raise src.error(('interpreter',), f'expected one of {", ".join(INTERPRETERS)}', TaskError)
+    if 'ini' in doc:
+        ini = str(path.parent / doc['ini'])
+    if ini is not None and interpreter != 'linuxcnc':
+        raise src.error(('ini',), "an INI is read by LinuxCNC's interpreter only (interpreter: linuxcnc)", TaskError)
+    return load_task(program, feed_m_min=feed_m_min, interpreter=interpreter, ini=ini)

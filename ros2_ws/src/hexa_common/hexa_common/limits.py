@@ -145,7 +145,7 @@ SIM_LIMITS: dict[str, Limit] = {
     'accel_max_mm_s2': Limit(float, 0.0, 1e9, 'mm/s²', 'order 21 fixed acceleration', low_open=True, nullable=True),
     'tolerance_um': Limit(float, 0.0, 1e6, 'µm', 'surface-finish tolerance'),
     'interpreter': Limit(str, choices=INTERPRETERS, help='G-code front end (hexa_cam.gcode or LinuxCNC)'),
-    'ini': Limit(str, nullable=True, help="LinuxCNC INI whose [RS274NGC] settings the interpreter uses"),
+    'ini': Limit(str, nullable=True, help='LinuxCNC INI whose [RS274NGC] settings the interpreter uses'),
 }
 #: The PID gains (hexa_cnc servo_node's parameter ranges).
 GAIN_LIMITS: dict[str, Limit] = {

@@ -133,7 +133,7 @@ def interpreter_settings(args) -> dict:
     interpreter = getattr(args, 'interpreter', 'hexa') or 'hexa'
     ini = getattr(args, 'ini', None)
     if ini is not None and interpreter != 'linuxcnc':
-        raise UsageError(f'--ini {ini}: an INI is read by LinuxCNC\'s interpreter only (add --interpreter linuxcnc)')
+        raise UsageError(f"--ini {ini}: an INI is read by LinuxCNC's interpreter only (add --interpreter linuxcnc)")
     if ini is not None and not Path(ini).is_file():
         raise UsageError(f'--ini {ini}: no such INI file')
     if interpreter == 'linuxcnc':

@@ -137,6 +137,11 @@ def test_what_linuxcnc_adds_to_hexas_language(tmp_path):
     assert doc['feed_m_min'] == pytest.approx(0.3, rel=1e-12)
 
 
+def test_a_feed_mode_set_alone_does_not_refuse_the_next_line(tmp_path):
+    doc = lc.linuxcnc_to_document(write(tmp_path, 'G21\nG0 X0 Y0 Z0\nG93\nG94 G1 X10 F600\nM2\n'))
+    assert doc['feed_m_min'] == pytest.approx(0.6, rel=1e-12) and len(doc['segments']) == 1
+
+
 def test_orientation_words_as_in_hexas_front_end(tmp_path):
     text = 'G21 G90\nG0 X0 Y0 Z100 A5\nG1 X50 A10 F2000\nG1 Y50 B-5\nG91 G1 X-50 A-10 B5\nM2\n'
     path = write(tmp_path, text)
@@ -152,6 +157,8 @@ def test_orientation_words_as_in_hexas_front_end(tmp_path):
         ('G21\nG0 X0 Y0 Z0\nG1 X10 F100\n', 3, 'File ended with no percent sign or program end'),
         ('G21\nG0 X0 Y0 Z0\nG1 X10 C5 F100\nM2\n', 3, 'C axis'),  # what hexa cannot represent
         ('G21\nG0 X0 Y0 Z0\nG93 G1 X10 F2\nM2\n', 3, 'only feed in units per minute'),
+        ('G21\nG0 X0 Y0 Z0\nG1 X1 F100 S1000 M3\nG95 G1 X10 F2\nM2\n', 4, 'only feed in units per minute'),
+        ('G21\nG0 X0 Y0 Z0\nG1 X1 F100 S500 M3\nG33 Z-10 K1\nM2\n', 4, 'spindle-synchronised'),
         ('G21\nG0 X0 Y0 Z0\nG38.2 Z-10 F100\nM2\n', 3, 'probing'),
         ('G21\nG0 X0 Y0 Z0\nG0 X10\nM2\n', 3, 'no feed move'),
     ],

@@ -13,6 +13,11 @@ import json
 import os
 import sys
 
+# Modal numbers (G code x 10) whose moves hexa cannot time by F: G93 inverse time, G95 per revolution;
+# G33 / G33.1 spindle-synchronised, G76 threading.
+SPECIAL_FEED_MODES = (930, 950)
+SPECIAL_MOTION_MODES = (330, 331, 760)
+
 
 class _Canon:
     """The canon object gcode.parse calls (AXIS's GLCanon protocol): every call becomes an event;
@@ -24,7 +29,7 @@ class _Canon:
         self._units = settings['length_units']
         self._fd = progress_fd
         self.lineno = 0
-        self._feed_mode = 940
+        self._modes = (940, 10)
         self.events = []
 
     def _add(self, *event):
@@ -32,11 +37,13 @@ class _Canon:
 
     # -- motion and the state it depends on
     def next_line(self, state):
-        # The modal feed mode (G93/G94/G95 as 930/940/950): the gcode module has no canon call for it,
-        # and the state it gives with a line is the one the previous line left: the mode of its moves.
-        if state.feed_mode != self._feed_mode:
-            self._feed_mode = state.feed_mode
-            self._add('feed_mode', state.feed_mode)
+        # The feed mode (G93/G94/G95 as 930/940/950) and motion mode (G33 as 330, ...): the gcode
+        # module has no canon call for them, and the state it gives with a line is the one the
+        # previous line left, i.e. the modes its moves ran in; recorded under that line.
+        modes = (state.feed_mode, state.motion_mode)
+        if modes != self._modes or modes[0] in SPECIAL_FEED_MODES or modes[1] in SPECIAL_MOTION_MODES:
+            self._modes = modes
+            self._add('modes', *modes)
         self.lineno = state.sequence_number
         if self._fd is not None:
             os.write(self._fd, b'%d\n' % self.lineno)
@@ -138,6 +145,10 @@ def _child(program: str, settings_json: str, progress_fd: int) -> int:
     gcode = importlib.util.module_from_spec(spec)
     loader.exec_module(gcode)
     sys.modules['gcode'] = gcode  # the interpreter's embedded Python (remaps) imports it by name
+    # The result goes to the real stdout; whatever the interpreter or a remap's Python prints there
+    # goes to stderr instead (the parent reads stdout as one JSON document).
+    result_fd = os.dup(1)
+    os.dup2(2, 1)
     os.environ['INI_FILE_NAME'] = settings['ini']
     os.chdir(settings['cwd'])
     canon = _Canon(settings, progress_fd)
@@ -147,8 +158,9 @@ def _child(program: str, settings_json: str, progress_fd: int) -> int:
     # (next_line) once more when it stops; parse's own number is one past it after a read error.
     out = {'result': result, 'error': result > gcode.MIN_ERROR, 'line': canon.lineno, 'message': message}
     out['events'] = canon.events
-    sys.stdout.write(json.dumps(out))
     sys.stdout.flush()
+    with os.fdopen(result_fd, 'w') as result_file:
+        result_file.write(json.dumps(out))
     return 0
 
 

@@ -12,8 +12,9 @@ Machine coordinates are what the task holds: program coordinates, rotated by G10
 translated by the G5x and G92 offsets, plus the tool length offset, as LinuxCNC's canon layer
 (emccanon.cc ``from_prog``) and AXIS's ``Translated`` compute them.
 
-The interpreter runs in a child process (the same Python, this file as a script): the gcode
-module keeps its state in C globals, and some programs crash it (a tool change, ``T1 M6``, or
+The interpreter runs in a child process (the same Python, hexa_cam/linuxcnc_child.py): the
+gcode module keeps its state in C globals, writes its parameter file where it is told, and some
+programs crash it (a tool change, ``T1 M6``, or
 ``G43 H1`` needs LinuxCNC's tool database, absent outside a running LinuxCNC, and the module
 dereferences it). A crash is then one line naming the last line the interpreter reached.
 """
@@ -54,6 +55,7 @@ TIMEOUT_S = 60.0
 # Y/Z in G19 and Z/X in G18, hexa's (u, v) of the same planes (hexa_cam.gcode._PLANES).
 _PLANES = {1: ('xy', (0, 1), 2), 2: ('yz', (1, 2), 0), 3: ('zx', (2, 0), 1)}
 NOT_PER_MINUTE = (930, 950)  # G93 inverse time, G95 per revolution (the gcode module's modal numbers)
+SYNCHED = (330, 331, 760)  # G33, G33.1, G76
 _PLANE_NAMES = {4: 'G17.1 (UV)', 5: 'G18.1 (WU)', 6: 'G19.1 (VW)'}
 
 
@@ -208,7 +210,10 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
         # The crash is in a line the interpreter had not reported yet: after the last it did.
         where = f'after line {last}' if last else 'before its first line'
         raise LinuxcncError(str(path), None, f"LinuxCNC's interpreter {why} {where}{hint}")
-    run = json.loads(out)
+    try:
+        run = json.loads(out)
+    except ValueError:
+        raise LinuxcncError(str(path), last, "LinuxCNC's interpreter gave no result (its output is not JSON)") from None
     if run['error'] and not run['line']:
         # Refused before the program's first line: the INI's set-up (a remap's Python module, a
         # start-up code) failed, and LinuxCNC said why on stderr.
@@ -271,7 +276,6 @@ class _Translator:
         self.rotation = 0.0
         self.plane = 1
         self.feed_mm_min = None
-        self.feed_mode = 940  # G94
         self.last_cut_line = None
         self.position = None  # machine mm
         self.angles = None  # machine (a, b, c) deg
@@ -303,11 +307,14 @@ class _Translator:
     def _feed_rate(self, line, rate):
         self.feed_mm_min = _mm(rate)
 
-    def _feed_mode(self, line, mode):
-        # ``line`` is the line whose moves ran in ``mode`` (see _Canon.next_line)
-        self.feed_mode = mode
-        if mode in NOT_PER_MINUTE and self.last_cut_line == line:
-            self._cutting(line)
+    def _modes(self, line, feed_mode, motion_mode):
+        # the modes the moves of ``line`` ran in (linuxcnc_child._Canon.next_line)
+        if self.last_cut_line != line:
+            return
+        if feed_mode in NOT_PER_MINUTE:
+            self.fail(line, 'only feed in units per minute (G94) is supported (inverse time G93, per revolution G95)')
+        if motion_mode in SYNCHED:
+            self.fail(line, 'spindle-synchronised motion (G33, G33.1, G76) is not supported')
 
     def _plane(self, line, plane):
         self.plane = plane
@@ -360,8 +367,6 @@ class _Translator:
 
     def _cutting(self, line):
         self.last_cut_line = line
-        if self.feed_mode in NOT_PER_MINUTE:
-            self.fail(line, 'only feed in units per minute (G94) is supported (inverse time G93, per revolution G95)')
         if not self.feed_mm_min:
             self.fail(line, 'feed move at feed rate 0')
 

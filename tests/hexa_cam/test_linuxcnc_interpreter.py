@@ -267,3 +267,17 @@ def test_a_yaml_task_names_its_program_and_interpreter(tmp_path):
     (tmp_path / 'bad.yaml').write_text('program: part.ngc\nini: hexa.ini\n')
     with pytest.raises(TaskError, match=r"bad\.yaml:2:6: ini: an INI is read by LinuxCNC's interpreter only"):
         load_task(tmp_path / 'bad.yaml')
+
+
+def test_the_ini_start_up_code_runs_first(tmp_path):
+    # G20 in the start-up code, then the machine's units (mm) as AXIS does; G43 H0 (no tool) as G49
+    ini = tmp_path / 'm.ini'
+    ini.write_text('[RS274NGC]\nPARAMETER_FILE = m.var\nRS274NGC_STARTUP_CODE = G17 G20 G43H0 G91 G54\n')
+    path = write(tmp_path, 'G0 X500 Y20 Z1200\nG1 X700 F30000\nM2\n')  # absolute: the machine's G90 won
+    doc = lc.linuxcnc_to_document(path, ini=str(ini))
+    assert_allclose(doc['segments'][0]['line']['to'], [700, 20, 1200], rtol=0, atol=TOL_MM)
+    assert doc['feed_m_min'] == pytest.approx(30.0, rel=1e-12)
+    ini.write_text('[RS274NGC]\nPARAMETER_FILE = m.var\nRS274NGC_STARTUP_CODE = G20\n[TRAJ]\nLINEAR_UNITS = inch\n')
+    doc = lc.linuxcnc_to_document(write(tmp_path, 'G0 X1 Y0 Z0\nG1 X2 F10\nM2\n'), ini=str(ini))
+    assert_allclose(doc['segments'][0]['line']['to'], [50.8, 0, 0], rtol=0, atol=TOL_MM)
+    assert doc['feed_m_min'] == pytest.approx(0.254, rel=1e-12)

@@ -48,6 +48,7 @@ DEFAULT_COORDINATES = 'XYZABC'
 # LinuxCNC's Python modules that remap code imports (in the gcode module's folder).
 LINUXCNC_PYTHON = ('pyhal.py', 'hal.py', '_hal.*.so', 'linuxcnc.*.so', 'linuxcnc_util.py')
 CHILD = Path(__file__).with_name('linuxcnc_child.py')
+_G43_H0 = re.compile(r'G0*43(?![.\d])\s*H\s*\+?0*(\.0*)?(?![.\d])', re.IGNORECASE)
 # A parse that takes longer than this is stopped (an endless O-word loop).
 TIMEOUT_S = 60.0
 # CANON_PLANE of the gcode module -> hexa's plane of the arc: (name, indices of the arc's first
@@ -136,6 +137,10 @@ def _settings(ini_path: str | None, tmp: Path) -> dict:
     if source is not None and source.is_file():
         shutil.copyfile(source, temp_parameter)
     startup = _ini_value(ini, 'RS274NGC', 'RS274NGC_STARTUP_CODE') or _ini_value(ini, 'EMC', 'RS274NGC_STARTUP_CODE')
+    if startup:
+        # G43 H0 (tool 0's offset: none) reads LinuxCNC's tool database, which the standalone module
+        # lacks (it crashes); without a tool the offset is zero, which is G49.
+        startup = _G43_H0.sub('G49', startup)
     units = (_ini_value(ini, 'TRAJ', 'LINEAR_UNITS', 'mm') or 'mm').lower()
     inch = units in ('inch', 'in', 'imperial')
     coordinates = _ini_value(ini, 'TRAJ', 'COORDINATES', DEFAULT_COORDINATES) or DEFAULT_COORDINATES

@@ -55,7 +55,7 @@ def cut_mask(config: SimConfig, t_s):
 
     from hexa_cam.task import load_task
 
-    task = load_task(config.task, feed_m_min=config.feed_m_min)
+    task = load_task(config.task, feed_m_min=config.feed_m_min, interpreter=config.interpreter, ini=config.ini)
     return np.asarray(task.cutting)[task.evaluate(t_s).segment]
 
 

@@ -32,6 +32,8 @@ PARAMS = FollowerNode.PARAMS + [
     ParamSpec.of('controller', SIM_LIMITS['controller'], 'paper', 'controller profile (built-in or YAML file)'),
     # a Cartesian planner (setpoints: cartesian_planner) plans the task itself, on the believed machine
     ParamSpec.of('task', SIM_LIMITS['task'], 'paper-line', 'built-in task name or task/G-code file path'),
+    ParamSpec.of('interpreter', SIM_LIMITS['interpreter'], 'hexa', 'G-code front end: hexa or linuxcnc'),
+    ParamSpec.of('ini', SIM_LIMITS['ini'], None, "LinuxCNC INI of interpreter linuxcnc ('': none)", unset=''),
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'the machine the CNC believes (built-in or YAML)'),
     ParamSpec.of(
         'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
@@ -63,7 +65,9 @@ class Follower(FollowerNode):
 
             return setpoint_source(
                 self.profile,
-                task=load_task(p['task'], feed_m_min=p['feed_m_min'] or None),
+                task=load_task(
+                    p['task'], feed_m_min=p['feed_m_min'] or None, interpreter=p['interpreter'], ini=p['ini'] or None
+                ),
                 machine=load_machine(p['machine']),
                 T_p_s=p['T_p_s'],
                 T_s_s=p['T_s_s'],

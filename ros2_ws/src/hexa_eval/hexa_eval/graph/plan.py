@@ -249,6 +249,8 @@ def node_plan(
                 **{k: float(v) for k, v in gains.items()},
                 # a Cartesian planner's input: the task, on the machine the CNC believes
                 'task': c.task,
+                'interpreter': c.interpreter,
+                'ini': c.ini or '',
                 'machine': c.controller_machine or c.machine,
                 'feed_m_min': float(c.feed_m_min or 0.0),
             },

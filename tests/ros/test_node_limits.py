@@ -40,11 +40,12 @@ EXPECTED = {
         ('axis', None),
     ],
     'cam': [
-        ('', ('task', 'machine', 'feed_m_min', 'T_p_s', 'T_c_s', 'chord_mm', 'derivatives')),
+        ('', ('task', 'interpreter', 'ini', 'machine', 'feed_m_min', 'T_p_s', 'T_c_s', 'chord_mm', 'derivatives')),
         ('', {'cad_resolution_mm': ERROR_LIMITS['cad_resolution_mm']}),
     ],
     'path_follower': [
         ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2', 'controller', 'servo')),
+        ('', ('task', 'interpreter', 'ini', 'machine', 'feed_m_min')),  # a Cartesian planner's task
         ('', {'setpoint_resolution_mm': ERROR_LIMITS['setpoint_resolution_mm']}),
         ('', GAIN_LIMITS),
     ],

@@ -281,3 +281,12 @@ def test_the_ini_start_up_code_runs_first(tmp_path):
     doc = lc.linuxcnc_to_document(write(tmp_path, 'G0 X1 Y0 Z0\nG1 X2 F10\nM2\n'), ini=str(ini))
     assert_allclose(doc['segments'][0]['line']['to'], [50.8, 0, 0], rtol=0, atol=TOL_MM)
     assert doc['feed_m_min'] == pytest.approx(0.254, rel=1e-12)
+
+
+def test_a_long_program_does_not_block_and_a_late_crash_names_its_line(tmp_path):
+    # 30,000 lines the interpreter reports (each F word is a canon call): more than a pipe holds
+    body = ''.join(f'F{100 + k % 7}\n' for k in range(30_000))
+    path = write(tmp_path, f'G21\nG0 X0 Y0 Z0\n{body}G1 X10\nT1 M6\nM2\n')
+    with pytest.raises(lc.LinuxcncError) as err:
+        lc.linuxcnc_to_document(path)
+    assert 'crashed (SIGSEGV) after line 30003 ' in str(err.value)

@@ -1,10 +1,11 @@
 """The child process of hexa_cam.linuxcnc_interpreter: LinuxCNC's interpreter on one program.
 
-Run as ``python -I linuxcnc_child.py PROGRAM SETTINGS_JSON PROGRESS_FD``; standard library only
+Run as ``python -I linuxcnc_child.py PROGRAM SETTINGS_JSON PROGRESS_FILE``; standard library only
 (it starts in isolated mode, without hexa on its path, so that it starts fast). It loads LinuxCNC's
 gcode module by file path, runs ``gcode.parse`` with a canon object that records every call, and
 prints {'result', 'error', 'line', 'message', 'events'} as JSON; the sequence number of each line
-the interpreter reaches is written to PROGRESS_FD as it goes, so a crash can name the last one.
+the interpreter reaches is written over the previous one in PROGRESS_FILE, so that a crash can
+name the last one (a file, not a pipe: a long program never blocks on a reader).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ class _Canon:
     """The canon object gcode.parse calls (AXIS's GLCanon protocol): every call becomes an event;
     the line number of each is the interpreter's sequence number (next_line)."""
 
-    def __init__(self, settings: dict, progress_fd: int | None):
+    def __init__(self, settings: dict, progress_fd: int | None = None):
         self.parameter_file = settings['parameter_file']
         self._mask = settings['axis_mask']
         self._units = settings['length_units']
@@ -46,7 +47,8 @@ class _Canon:
             self._add('modes', *modes)
         self.lineno = state.sequence_number
         if self._fd is not None:
-            os.write(self._fd, b'%d\n' % self.lineno)
+            # the latest line over the previous one, in a file: never blocks, never grows
+            os.pwrite(self._fd, b'%20d' % self.lineno, 0)
 
     def straight_traverse(self, *p):
         self._add('traverse', p)
@@ -132,7 +134,7 @@ class _Canon:
         return lambda *a: None
 
 
-def _child(program: str, settings_json: str, progress_fd: int) -> int:
+def _child(program: str, settings_json: str, progress_path: str) -> int:
     """Run gcode.parse on one program; print {'result', 'line', 'message', 'events'} as JSON."""
     import importlib.machinery
     import importlib.util
@@ -151,7 +153,7 @@ def _child(program: str, settings_json: str, progress_fd: int) -> int:
     os.dup2(2, 1)
     os.environ['INI_FILE_NAME'] = settings['ini']
     os.chdir(settings['cwd'])
-    canon = _Canon(settings, progress_fd)
+    canon = _Canon(settings, os.open(progress_path, os.O_WRONLY | os.O_CREAT, 0o600))
     result, line = gcode.parse(program, canon, list(settings['initcodes']))
     message = gcode.strerror(result) if result > gcode.MIN_ERROR else ''
     # The line of an error: the gcode module delivers the interpreter's current sequence number
@@ -165,4 +167,4 @@ def _child(program: str, settings_json: str, progress_fd: int) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(_child(sys.argv[1], sys.argv[2], int(sys.argv[3])))
+    sys.exit(_child(sys.argv[1], sys.argv[2], sys.argv[3]))

@@ -179,30 +179,24 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
     with tempfile.TemporaryDirectory(prefix='hexa-linuxcnc-') as tmp:
         settings = _settings(ini, Path(tmp))
         settings['module'] = module
-        read_fd, write_fd = os.pipe()
         settings['python_dir'] = _linuxcnc_python(Path(tmp), module)
-        try:
-            proc = subprocess.Popen(
-                [sys.executable, '-I', str(CHILD), str(program.resolve()), json.dumps(settings), str(write_fd)],
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                pass_fds=(write_fd,),
-            )
-        finally:
-            os.close(write_fd)
+        progress = Path(tmp) / 'line'  # the last line the interpreter reached (the child overwrites it)
+        proc = subprocess.Popen(
+            [sys.executable, '-I', str(CHILD), str(program.resolve()), json.dumps(settings), str(progress)],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
         try:
             out, err = proc.communicate(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.communicate()
-            os.close(read_fd)
             raise LinuxcncError(
                 str(path), None, f"LinuxCNC's interpreter did not finish within {timeout_s:g} s"
             ) from None
-        with os.fdopen(read_fd, 'rb') as progress:
-            lines = progress.read().split()
-        last = int(lines[-1]) if lines else None
+        reached = progress.read_bytes().split() if progress.exists() else []
+        last = int(reached[0]) if reached else None
     if proc.returncode != 0:
         if proc.returncode < 0:
             why = f'crashed ({signal.Signals(-proc.returncode).name})'

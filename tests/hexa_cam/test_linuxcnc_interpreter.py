@@ -165,7 +165,7 @@ def test_orientation_words_as_in_hexas_front_end(tmp_path):
 )
 def test_refusals_name_their_line(tmp_path, text, line, message):
     path = write(tmp_path, text)
-    with pytest.raises(lc.LinuxcncError) as err:
+    with pytest.raises(lc.LinuxcncProgramError) as err:
         lc.linuxcnc_to_document(path)
     assert err.value.line == line and message in err.value.message
     assert str(err.value).startswith(f'{path}:{line}: ') and '\n' not in str(err.value)
@@ -175,7 +175,7 @@ def test_refusals_name_their_line(tmp_path, text, line, message):
 def test_a_crash_of_the_interpreter_is_one_line(tmp_path):
     # the gcode module dereferences LinuxCNC's tool database at a tool change: absent here, it crashes
     path = write(tmp_path, 'G21\nG0 X0 Y0 Z0\nG1 X1 F100\nT1 M6\nG1 X2\nM2\n')
-    with pytest.raises(lc.LinuxcncError) as err:
+    with pytest.raises(lc.LinuxcncProgramError) as err:
         lc.linuxcnc_to_document(path)
     assert str(err.value).startswith(f"{path}: LinuxCNC's interpreter crashed (SIGSEGV) after line 3 ")
 
@@ -198,7 +198,7 @@ def test_the_ini_subroutine_path_is_honoured(tmp_path):
     ini = tmp_path / 'm.ini'
     ini.write_text('[RS274NGC]\nPARAMETER_FILE = m.var\nSUBROUTINE_PATH = subs\n')
     path = write(tmp_path, 'G21 G90\nG0 X0 Y0 Z10\no<square> call [25]\nM2\n')
-    with pytest.raises(lc.LinuxcncError, match='square'):
+    with pytest.raises(lc.LinuxcncProgramError, match='square'):
         lc.linuxcnc_to_document(path)  # without the INI the subroutine is not found
     doc = lc.linuxcnc_to_document(path, ini=str(ini))
     assert [s['line']['to'] for s in doc['segments']] == [[25.0, 0.0, 10.0], [25.0, 25.0, 10.0]]
@@ -246,7 +246,7 @@ def test_both_front_ends_agree_where_both_accept(tmp_path, text):
         ours = None
     try:
         theirs = lc.linuxcnc_to_document(path)
-    except lc.LinuxcncError:
+    except lc.LinuxcncProgramError:
         theirs = None
     if ours is not None and theirs is not None:
         assert_same_document(theirs, ours)
@@ -287,6 +287,6 @@ def test_a_long_program_does_not_block_and_a_late_crash_names_its_line(tmp_path)
     # 30,000 lines the interpreter reports (each F word is a canon call): more than a pipe holds
     body = ''.join(f'F{100 + k % 7}\n' for k in range(30_000))
     path = write(tmp_path, f'G21\nG0 X0 Y0 Z0\n{body}G1 X10\nT1 M6\nM2\n')
-    with pytest.raises(lc.LinuxcncError) as err:
+    with pytest.raises(lc.LinuxcncProgramError) as err:
         lc.linuxcnc_to_document(path)
     assert 'crashed (SIGSEGV) after line 30003 ' in str(err.value)

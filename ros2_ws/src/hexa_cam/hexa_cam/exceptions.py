@@ -14,7 +14,7 @@ __all__ = [
     'GcodeError',
     'GcodeWriteError',
     'LinuxcncAbsent',
-    'LinuxcncError',
+    'LinuxcncProgramError',
     'OrientationError',
     'PathError',
     'TaskError',
@@ -76,7 +76,7 @@ class GcodeError(TaskError):
         return (type(self), (self.filename, self.line, self.column, self.message))
 
 
-class LinuxcncError(TaskError):
+class LinuxcncProgramError(TaskError):
     """A program LinuxCNC's interpreter refuses (its own message), or one hexa cannot represent;
     one line ``file:line: message``."""
 

@@ -33,7 +33,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from hexa_cam.exceptions import LinuxcncAbsent, LinuxcncError, TaskError
+from hexa_cam.exceptions import LinuxcncAbsent, LinuxcncProgramError, TaskError
 
 MM_PER_INCH = 25.4
 # The gcode module hands every length in inches (mm / 25.4): back in mm, a value is rounded to this
@@ -167,7 +167,7 @@ def _settings(ini_path: str | None, tmp: Path) -> dict:
 def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> dict:
     """The canonical events of a program through LinuxCNC's interpreter (in a child process).
 
-    Returns {'result', 'error', 'line', 'message', 'events'}; raises LinuxcncError when the
+    Returns {'result', 'error', 'line', 'message', 'events'}; raises LinuxcncProgramError when the
     interpreter crashes or does not finish, LinuxcncAbsent when it is not installed.
     """
     module = gcode_module_path()
@@ -175,7 +175,7 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
         raise LinuxcncAbsent(unavailable_reason())
     program = Path(path)
     if not program.is_file():
-        raise LinuxcncError(str(path), None, 'no such program file')
+        raise LinuxcncProgramError(str(path), None, 'no such program file')
     with tempfile.TemporaryDirectory(prefix='hexa-linuxcnc-') as tmp:
         settings = _settings(ini, Path(tmp))
         settings['module'] = module
@@ -192,7 +192,7 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.communicate()
-            raise LinuxcncError(
+            raise LinuxcncProgramError(
                 str(path), None, f"LinuxCNC's interpreter did not finish within {timeout_s:g} s"
             ) from None
         reached = progress.read_bytes().split() if progress.exists() else []
@@ -208,11 +208,13 @@ def interpret(path, *, ini: str | None = None, timeout_s: float = TIMEOUT_S) -> 
             hint = ' (a tool change or G43 H needs the tool database of a running LinuxCNC: use G43.1)'
         # The crash is in a line the interpreter had not reported yet: after the last it did.
         where = f'after line {last}' if last else 'before its first line'
-        raise LinuxcncError(str(path), None, f"LinuxCNC's interpreter {why} {where}{hint}")
+        raise LinuxcncProgramError(str(path), None, f"LinuxCNC's interpreter {why} {where}{hint}")
     try:
         run = json.loads(out)
     except ValueError:
-        raise LinuxcncError(str(path), last, "LinuxCNC's interpreter gave no result (its output is not JSON)") from None
+        raise LinuxcncProgramError(
+            str(path), last, "LinuxCNC's interpreter gave no result (its output is not JSON)"
+        ) from None
     if run['error'] and not run['line']:
         # Refused before the program's first line: the INI's set-up (a remap's Python module, a
         # start-up code) failed, and LinuxCNC said why on stderr.
@@ -284,7 +286,7 @@ class _Translator:
         self.started = False
 
     def fail(self, line, message):
-        raise LinuxcncError(self.filename, line, message)
+        raise LinuxcncProgramError(self.filename, line, message)
 
     def begin(self):
         # The tool is where the interpreter starts: program (0, 0, 0) under the offsets the parameter
@@ -428,13 +430,13 @@ def linuxcnc_to_document(
     translator.run(run['events'])  # the moves up to a refusal are checked first: hexa's reasons come first
     if run['error']:
         # line 0: before the program's first line (the INI's set-up, a start-up code)
-        raise LinuxcncError(filename, run['line'] or None, run['message'] or f'error {run["result"]}')
+        raise LinuxcncProgramError(filename, run['line'] or None, run['message'] or f'error {run["result"]}')
     if translator.position is None or not translator.moves:
         last = run['events'][-1][0] if run['events'] else None
-        raise LinuxcncError(filename, last, 'program has no move (the task needs at least one segment)')
+        raise LinuxcncProgramError(filename, last, 'program has no move (the task needs at least one segment)')
     if not any(not mv.rapid for mv in translator.moves):
         last = translator.moves[-1].line
-        raise LinuxcncError(filename, last, 'program has no feed move (G1, G2, G3): only rapids')
+        raise LinuxcncProgramError(filename, last, 'program has no feed move (G1, G2, G3): only rapids')
     return hexa_gcode._document(
         translator.moves, translator.start, name or hexa_gcode._task_name(filename), filename, rapid
     )
@@ -460,5 +462,5 @@ def load_linuxcnc(
         message = exc.message if exc.message is not None else str(exc)
         if segment is not None and segment < len(doc['segments']):
             line = int(doc['segments'][segment]['source'].rpartition(':')[2])
-            raise LinuxcncError(str(path), line, message) from None
-        raise LinuxcncError(str(path), None, message) from None
+            raise LinuxcncProgramError(str(path), line, message) from None
+        raise LinuxcncProgramError(str(path), None, message) from None

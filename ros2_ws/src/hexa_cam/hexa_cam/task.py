@@ -70,11 +70,18 @@ def _builtin_task(name: str, feed_m_min) -> Task:
     return task_from_yaml(builtin_task_text(name), f'{name}.yaml', feed_m_min=feed_m_min)
 
 
-def load_task(name_or_path, *, feed_m_min=None) -> Task:
+INTERPRETERS = ('hexa', 'linuxcnc')
+
+
+def load_task(name_or_path, *, feed_m_min=None, interpreter: str = 'hexa', ini=None) -> Task:
     """A built-in task by name, a YAML task file, or a G-code file (.nc .ngc .gcode .tap).
 
-    ``feed_m_min`` replaces the feedrate of every cutting (non-rapid) segment.
+    ``feed_m_min`` replaces the feedrate of every cutting (non-rapid) segment. ``interpreter``
+    chooses the G-code front end: 'hexa' (hexa_cam.gcode) or 'linuxcnc' (LinuxCNC's own
+    interpreter, hexa_cam.linuxcnc_interpreter, with the [RS274NGC] settings of ``ini``).
     """
+    if interpreter not in INTERPRETERS:
+        raise TaskError(f'interpreter {interpreter!r}: expected one of {", ".join(INTERPRETERS)}')
     text = str(name_or_path)
     if not isinstance(name_or_path, Path) and text in builtin_tasks():
         return _builtin_task(text, feed_m_min)
@@ -84,7 +91,12 @@ def load_task(name_or_path, *, feed_m_min=None) -> Task:
     path = Path(text)
     suffix = path.suffix.lower()
     if suffix in _GCODE_SUFFIXES:
-        task = load_gcode(path)
+        if interpreter == 'linuxcnc':
+            from hexa_cam.linuxcnc_interpreter import load_linuxcnc
+
+            task = load_linuxcnc(path, ini=ini)
+        else:
+            task = load_gcode(path)
         if feed_m_min is None:
             return task
         return build(Reader(YamlSource(None, str(path), {})), apply_feed(task.to_document(), feed_m_min), str(path))
@@ -100,4 +112,33 @@ def load_task(name_or_path, *, feed_m_min=None) -> Task:
         )
     if not path.exists():
         raise TaskError(f'{text}: no such task file')
-    return from_source(_parsed(lambda: read_yaml(path, TaskError), text), str(path), feed_m_min)
+    src = _parsed(lambda: read_yaml(path, TaskError), text)
+    if isinstance(src.value, dict) and 'program' in src.value:
+        return _program_task(src, path, feed_m_min, interpreter, ini)
+    return from_source(src, str(path), feed_m_min)
+
+
+_PROGRAM_KEYS = ('program', 'interpreter', 'ini')
+
+
+def _program_task(src: YamlSource, path: Path, feed_m_min, interpreter, ini) -> Task:
+    """A YAML task that names a G-code program: ``program: part.ngc``, with ``interpreter: linuxcnc``
+    and ``ini: machine.ini`` if wanted (paths relative to the YAML file; its keys win over the caller's)."""
+    doc = src.value
+    for key in doc:
+        if key not in _PROGRAM_KEYS:
+            raise src.unknown_key((), key, _PROGRAM_KEYS, TaskError)
+    for key in _PROGRAM_KEYS:
+        if key in doc and not (isinstance(doc[key], str) and doc[key].strip()):
+            raise src.error((key,), f'expected a file name, got {short_repr(doc[key])}', TaskError)
+    program = path.parent / doc['program']
+    if program.suffix.lower() not in _GCODE_SUFFIXES:
+        raise src.error(('program',), f'expected a G-code file ({", ".join(_GCODE_SUFFIXES)})', TaskError)
+    interpreter = doc.get('interpreter', interpreter)
+    if interpreter not in INTERPRETERS:
+        raise src.error(('interpreter',), f'expected one of {", ".join(INTERPRETERS)}', TaskError)
+    if 'ini' in doc:
+        ini = str(path.parent / doc['ini'])
+    if ini is not None and interpreter != 'linuxcnc':
+        raise src.error(('ini',), "an INI is read by LinuxCNC's interpreter only (interpreter: linuxcnc)", TaskError)
+    return load_task(program, feed_m_min=feed_m_min, interpreter=interpreter, ini=ini)

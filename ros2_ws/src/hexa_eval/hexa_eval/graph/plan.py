@@ -225,6 +225,8 @@ def node_plan(
                 **no_clock,
                 'task': c.task,
                 'machine': c.controller_machine or c.machine,
+                'interpreter': c.interpreter,
+                'ini': c.ini or '',
                 'feed_m_min': float(c.feed_m_min or 0.0),
                 'T_p_s': c.T_p_s,
                 'T_c_s': float(c.T_c_s or 0.0),
@@ -251,6 +253,8 @@ def node_plan(
                 **{k: float(v) for k, v in gains.items()},
                 # a Cartesian planner's input: the task, on the machine the CNC believes
                 'task': c.task,
+                'interpreter': c.interpreter,
+                'ini': c.ini or '',
                 'machine': c.controller_machine or c.machine,
                 'feed_m_min': float(c.feed_m_min or 0.0),
             },

@@ -380,7 +380,7 @@ def test_sweep_fields_exit_2_in_one_line_or_reach_the_work(capsys, no_work, tmp_
         (['sim', 'paper-line', '--set', 'task=null'], '--set task=null: must be a name or a file path, not null'),
         (
             ['sim', 'paper-line', '--servo', 'pid', '--set', 'tau_s=0.0005'],
-            '--ts 1.0, --set tau_s=0.0005: pid servo: must not exceed the axis time constant tau_s = 0.0005 s',
+            '--ts 1.0, --set tau_s=0.0005: velocity drive: must not exceed the axis time constant tau_s = 0.0005 s',
         ),
         (['sim', 'paper-line', '--order', '4'], 'hexa sim: argument --order: invalid choice: 4'),
         (['sim', 'paper-line', '--plot', '/etc/passwd'], '--plot /etc/passwd: exists and is not a directory'),

@@ -296,10 +296,11 @@ class TrajectoryPlanner:
         self._angles = {}
         for item in self._merged_items():
             self._add(item)
-        if self.tcs:
-            # the program end: the queue runs dry and the planner stops; the last segment is never
-            # finalized (tcFinalizeLength runs on a segment when the next one is added)
-            self.tcs[-1].term_cond = STOP
+        # The program end: the queue runs dry and the planner stops on the last segment, which is
+        # never finalized (tcFinalizeLength runs on a segment when the next one is added) and keeps
+        # the terminal condition its mode gave it: a G64 program's last move is still
+        # TC_TERM_COND_PARABOLIC, so tcGetOverallMaxAccel halves its acceleration (measured against
+        # the real LinuxCNC 2.9: tests/hexa_cnc/test_linuxcnc_mimic.py). plan() stops it at its end.
         self._optimize()
 
     # ------------------------------------------------------------------ the queue (tpAddLine / tpAddCircle)
@@ -693,7 +694,11 @@ class TrajectoryPlanner:
         bv_this = np.zeros(n)
         for i in range(n - 1):
             bv_this[i] = self._blend_velocity(tcs[i], tcs[i + 1], v_t[i], v_t[i + 1])[0]
-        flags = lambda cond: np.array([cond(tc.term_cond) for tc in tcs], dtype=np.bool_)  # noqa: E731
+        # the last segment stops at its end whatever its terminal condition (no next segment)
+        last = n - 1
+        flags = lambda cond: np.array(  # noqa: E731
+            [(cond(STOP) if i == last else cond(tc.term_cond)) for i, tc in enumerate(tcs)], dtype=np.bool_
+        )
         seg_a, prog_a, seg_b, prog_b, vel_a, vel_b = run_cycles(
             self.period_s,
             np.array([tc.target for tc in tcs]),

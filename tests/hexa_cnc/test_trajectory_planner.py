@@ -262,3 +262,17 @@ def test_a_rapid_runs_at_the_axis_limits_not_at_the_rapid_feed():
     path = planner.plan()
     assert path.speed_mm_s[path.segment == 0].max() == pytest.approx(250.0, rel=1e-12)
     assert path.speed_mm_s[path.segment == 1].max() <= 100.0 * (1 + 1e-12)
+
+
+@pytest.mark.parametrize(('mode', 'a_end'), [({'mode': 'blend', 'tolerance': 0.05}, 500.0), ({'mode': 'exact_path'}, 1000.0)])
+def test_the_last_move_keeps_its_terminal_condition(mode, a_end):
+    """LinuxCNC sets no stop on a program's last move: a G64 one stays parabolic, so tc.c's
+    tcGetOverallMaxAccel halves its acceleration (the real LinuxCNC 2.9 re-accelerates a G64 corner's
+    second line at a/2: tests/hexa_cnc/test_linuxcnc_mimic.py); a G61 one keeps a (here no kink: one move)."""
+    L, F, a = 100.0, 100.0, 1000.0
+    path = plan(task([(0, 0, 0), (L, 0, 0)], F, [mode]), acc=a)
+    v = path.speed_mm_s
+    ramp = v[1 : int(0.9 * F / a_end / T)]
+    np.testing.assert_allclose(np.diff(ramp) / T, a_end, rtol=1e-9)
+    assert v[-1] == 0.0
+    np.testing.assert_allclose(path.position_mm[-1], [L, 0, 0], atol=1e-9)

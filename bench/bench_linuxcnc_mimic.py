@@ -33,6 +33,7 @@ def main():
     import tempfile
 
     import test_linuxcnc_mimic as cmp
+
     from hexa_cam.gcode_writer import write_gcode
     from hexa_cam.task import load_task
     from hexa_cnc.cartesian_follower import CartesianFollower

@@ -95,7 +95,7 @@ def offset_program(text: str, offset_mm, inches: bool) -> str:
 
 
 def write_programs(directory: Path) -> dict[str, Path]:
-    """name -> the G-code file that both LinuxCNC and hexa's front end read."""
+    """The programs by name: G-code files that both LinuxCNC and hexa's front end read."""
     directory.mkdir(parents=True, exist_ok=True)
     programs = {}
     for name in ('paper-line', 'paper-arc'):
@@ -176,12 +176,17 @@ def max_difference_mm(real, mimic, shift: int = 0, periods: int | None = None) -
 
 
 def finish(task: str, joints_mm, errors: bool) -> dict:
-    """hexa's evaluation of a joint trace: the trace as the set-point source of a run of ``task``
+    """The evaluation hexa makes of a joint trace: the trace as the set-point source of a run of ``task``
     (ideal servo, the nominal plant, errors off or the default model): its summary figures."""
     from hexa_eval import runner
 
     config = runner.SimConfig(
-        task=task, machine='paper', T_p_s=T_P_S, T_s_s=T_S_S, servo='ideal', errors=ErrorModel() if errors else ErrorModel.off()
+        task=task,
+        machine='paper',
+        T_p_s=T_P_S,
+        T_s_s=T_S_S,
+        servo='ideal',
+        errors=ErrorModel() if errors else ErrorModel.off(),
     )
     source = ArraySource(joints_mm, T_P_S, T_S_S)
     with mock.patch.object(runner, 'setpoint_source', lambda *args, **kwargs: source):

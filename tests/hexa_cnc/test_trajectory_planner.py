@@ -264,7 +264,9 @@ def test_a_rapid_runs_at_the_axis_limits_not_at_the_rapid_feed():
     assert path.speed_mm_s[path.segment == 1].max() <= 100.0 * (1 + 1e-12)
 
 
-@pytest.mark.parametrize(('mode', 'a_end'), [({'mode': 'blend', 'tolerance': 0.05}, 500.0), ({'mode': 'exact_path'}, 1000.0)])
+@pytest.mark.parametrize(
+    ('mode', 'a_end'), [({'mode': 'blend', 'tolerance': 0.05}, 500.0), ({'mode': 'exact_path'}, 1000.0)]
+)
 def test_the_last_move_keeps_its_terminal_condition(mode, a_end):
     """LinuxCNC sets no stop on a program's last move: a G64 one stays parabolic, so tc.c's
     tcGetOverallMaxAccel halves its acceleration (the real LinuxCNC 2.9 re-accelerates a G64 corner's

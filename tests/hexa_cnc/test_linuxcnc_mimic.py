@@ -260,21 +260,23 @@ def compare(name: str, program: Path) -> Comparison:
 # interpreter has queued the second: unfinalized, an arc at half its tangential acceleration, a G64
 # line parabolic, a G61 line without the corner's kink reduction), which delays or advances the rest
 # of the first move by a fraction of a period; the margins (1.5x there) allow for that race.
-# The corpus program (46.6 s) agreed within 5e-7 mm over the whole run in one run, and in another
-# the real LinuxCNC ran the rapids after the first circle differently (58 ms shorter in all): how
-# LinuxCNC plans a move depends on when its interpreter queued it, which the mimic does not model.
-# Its comparison covers the first move (the G17 circle and the rapids before it, CORPUS_WINDOW_S)
-# and the cycle time within 0.1 s; its finish figure is not compared (against hexa's own timing of
-# the program it measures the timing, 53 mm, not a finish).
+# The corpus program (46.6 s) agreed within 5e-7 mm over the whole run in one run; in others the
+# real LinuxCNC ran moves after the first circle faster (46.545 s, 46.414 s in all: 0.1 %, 0.4 %):
+# how LinuxCNC plans a move depends on when its interpreter queued it, which the mimic does not
+# model. Its comparison covers the first move (the G17 circle and the rapids before it,
+# CORPUS_WINDOW_S), and its cycle time: never longer than the mimic's, shorter by at most 1 %
+# (the cycle entry is that fraction); its finish figure is not compared (against hexa's own timing
+# of the program it measures the timing, 53 mm, not a finish).
 CORPUS_WINDOW_S = 8.9
-# name: (max joint difference mm, |cycle real - mimic| s, |finish| um errors off, errors on,
+# name: (max joint difference mm, |cycle real - mimic| s (the corpus: a fraction, above),
+#        |finish real - mimic| um errors off, errors on,
 #        compared seconds of motion from its start, None: all)
 TOLERANCES = {
     'paper-line': (5e-6, 0.0, 0.01, 0.5, None),
     'paper-arc': (0.15, 0.002, 0.01, 3.0, None),
     'corner-g64-p0.05': (0.135, 0.002, 0.01, 1.2, None),
     'corner-g61': (0.03, 0.002, 0.01, 0.5, None),
-    'corpus-3dtest': (0.22, 0.1, None, None, CORPUS_WINDOW_S),
+    'corpus-3dtest': (0.22, 0.01, None, None, CORPUS_WINDOW_S),
 }
 
 
@@ -300,7 +302,10 @@ def test_the_mimic_follows_the_real_linuxcnc(programs, comparisons, name):
     assert np.abs(c.real[0] - c.mimic[0]).max() <= 1e-6
     assert c.max_joint_difference_mm_over(periods) <= max_mm, c.max_joint_difference_mm_over(periods)
     real_cycle, mimic_cycle = c.cycle_s
-    assert abs(real_cycle - mimic_cycle) <= cycle_s + 1e-9, (real_cycle, mimic_cycle)
+    if window_s is None:
+        assert abs(real_cycle - mimic_cycle) <= cycle_s + 1e-9, (real_cycle, mimic_cycle)
+    else:  # the corpus: the real LinuxCNC was never slower, and faster by at most this fraction
+        assert -T_S_S - 1e-9 <= mimic_cycle - real_cycle <= cycle_s * mimic_cycle, (real_cycle, mimic_cycle)
     for errors, tol in ((False, finish_off_um), (True, finish_on_um)):
         if tol is not None:
             real_f, mimic_f = c.finishes(errors)

@@ -13,3 +13,5 @@ planner:
   max_acceleration_mm_s2: 10000.0
   ferror_mm: 1.0
   min_ferror_mm: 0.5
+  # the drive (HAL limit2 in the loop): the linuxcnc profile's MAXOUTPUT, the plant's 2000 mm/s
+  drive_max_velocity_mm_s: 2000.0

@@ -17,6 +17,7 @@ planner:
   trajectory_period_s: 0.001
   max_velocity_mm_s: 1000.0
   max_acceleration_mm_s2: 10000.0
+  max_linear_velocity_mm_s: 1000.0  # [TRAJ] MAX_LINEAR_VELOCITY, as the real LinuxCNC's config has it
 interpolator: linuxcnc_cubic
 servo: linuxcnc_pid
 servo_params:

@@ -10,7 +10,7 @@ from hexa_eval.exceptions import GraphError
 from hexa_eval.graph import watch as graph_watch
 from hexa_eval.graph.launcher import run_graph
 
-PLANT_KERNELS = ['ikp', 'motion', 'newton', 'quaternions']
+PLANT_KERNELS = ['ikp', 'motion', 'newton', 'quaternions', 'first_order_axes', 'second_order_axes']
 
 
 @pytest.fixture

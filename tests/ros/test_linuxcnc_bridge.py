@@ -114,7 +114,7 @@ def _session_up(timeout_s: float = 90.0) -> bool:
 def test_the_bridge_stopped_or_killed_leaves_nothing_of_linuxcnc(sig):
     """The node alone (no plant: LinuxCNC homed, waiting for t0). Ctrl-C closes the session; SIGKILL
     leaves LinuxCNC to shut itself down (its display sees the owner gone) and the next session's start
-    removes the dead one's directory."""
+    removes the dead one's directory and what that shutdown left of its IPC."""
     uid = pwd.getpwnam(lsession.RTAPI_USER).pw_uid
     before = lsession.Snapshot.take()
     env = {**os.environ, 'ROS_DOMAIN_ID': '224', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
@@ -134,10 +134,18 @@ def test_the_bridge_stopped_or_killed_leaves_nothing_of_linuxcnc(sig):
             node.kill()
             node.wait()
     assert rc == (0 if sig == signal.SIGINT else -signal.SIGKILL), node.stderr.read().decode()[-500:]
+    nothing = {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}
     deadline = time.monotonic() + 30
     while any((left := before.left_by(lsession.Snapshot.take(), uid)).values()) and time.monotonic() < deadline:
         time.sleep(0.3)
-    assert left == {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}
-    if sig == signal.SIGKILL:
+    if sig == signal.SIGINT:
+        assert left == nothing  # the node closed its session itself
+    else:
+        # LinuxCNC shut itself down: no process, lock or socket; its shutdown may leave IPC of the
+        # session account (seen: NML's semaphore), which the next start sweeps with the directory
+        assert {k: v for k, v in left.items() if k not in ('shm', 'sem', 'dev_shm')} == {
+            k: v for k, v in nothing.items() if k not in ('shm', 'sem', 'dev_shm')
+        }
         assert set(lsession.sweep_stale_sessions()) & dirs
+        assert before.left_by(lsession.Snapshot.take(), uid) == nothing
     assert not set(Path(lsession.SESSION_PARENT).glob(lsession.SESSION_PREFIX + '*')) & dirs

@@ -35,7 +35,8 @@ How it runs, and what it leaves (nothing):
   semaphores, the /dev/shm entries and the lock file that appeared with the session and belong to
   its user, and the session's directory. A crash of LinuxCNC, an exception or Ctrl-C in the caller
   all end in the same close; if the calling process dies, the display sees it and shuts LinuxCNC
-  down, and the next session's start removes the dead one's directory (sweep_stale_sessions).
+  down, and the next session's start removes the dead one's directory and what LinuxCNC's own
+  shutdown left of its IPC, owned by the session account (sweep_stale_sessions).
 """
 
 from __future__ import annotations
@@ -734,7 +735,29 @@ def sweep_stale_sessions() -> list[Path]:
         if info is None or round(info[1]) != start:
             shutil.rmtree(directory, ignore_errors=True)
             removed.append(directory)
+    if removed:
+        _sweep_rtapi_ipc()
     return removed
+
+
+def _sweep_rtapi_ipc() -> None:
+    """A killed session's SysV segments, semaphores and /dev/shm entries: LinuxCNC's own shutdown
+    after its owner died leaves some (seen: NML's semaphore, key 0x3ea). Everything the dedicated
+    account owns is a session's; removed only while none of its processes runs (no LinuxCNC)."""
+    try:
+        uid = pwd.getpwnam(RTAPI_USER).pw_uid
+    except KeyError:
+        return  # no dedicated account (not root): nothing of ours can be told apart
+    if any(info[2] == uid for info in session_processes().values()):
+        return
+    for kind, flag in (('shm', '-m'), ('sem', '-s')):
+        for ident in sorted(i for i, owner in _sysv(kind).items() if owner == uid):
+            subprocess.run(['ipcrm', flag, str(ident)], capture_output=True)
+    for name in os.listdir('/dev/shm'):
+        path = Path('/dev/shm') / name
+        with contextlib.suppress(OSError):
+            if path.stat().st_uid == uid:
+                path.unlink()
 
 
 class _StartFailed(LinuxcncError):

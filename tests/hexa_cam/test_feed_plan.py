@@ -148,3 +148,72 @@ def test_planned_timing_never_exceeds_a_limit_nor_the_programmed_feed(moves, fee
     t = np.arange(0.0, plan.duration_s, DENSE_S)
     assert plan.task.time_map(t)[1].max() <= 1.0 + 1e-9
     assert plan.duration_s >= task.duration_s * (1 - 1e-9)
+
+
+# -- feed: auto in a task ------------------------------------------------------------------------
+def _line_yaml(feed_line: str) -> str:
+    from hexa_cam.task import builtin_task_text
+
+    return builtin_task_text('paper-line') + feed_line + '\n'
+
+
+def test_feed_auto_in_a_task_is_the_same_plan_as_the_option(tmp_path):
+    from hexa_cam.feed_plan import planned, wants_plan
+    from hexa_cam.task import task_from_yaml
+
+    asked = task_from_yaml(_line_yaml('feed: auto:60'), 'line.yaml')
+    assert asked.feed_auto and asked.to_document()['feed'] == 'auto'
+    assert asked.feed_mm_s == pytest.approx(1000.0, abs=1e-12)  # auto:F sets the cutting feeds to F
+    option = load_task('paper-line', feed_m_min=60)
+    assert not option.feed_auto and not wants_plan(option, False) and wants_plan(option, True)
+    a, b = planned(asked, PAPER), planned(option, PAPER, True)
+    assert a.rounds == b.rounds == 1 and a.duration_s == b.duration_s
+    t = np.linspace(0.0, a.duration_s, 997)
+    assert np.array_equal(setpoint_table(a.task, PAPER, 0.01).length_mm, setpoint_table(b.task, PAPER, 0.01).length_mm)
+    assert np.array_equal(a.task.evaluate(t).position_mm, b.task.evaluate(t).position_mm)
+    # a planned task is not planned again, and its document asks for the same plan
+    assert not wants_plan(a.task, True)
+    again = planned(task_from_document(a.task.to_document(), 'doc'), PAPER)
+    assert again.duration_s == a.duration_s
+    # the normal form is a fixed point; `programmed` (the default) leaves the key out
+    doc = asked.to_document()
+    assert task_from_document(doc).to_document() == doc
+    plain = task_from_yaml(_line_yaml('feed: programmed'), 'line.yaml')
+    assert 'feed' not in plain.to_document() and not plain.feed_auto
+    assert planned(plain, PAPER) is None
+
+
+def test_feed_auto_under_the_tasks_own_feed_and_a_command_line_feed():
+    from hexa_cam.task import task_from_yaml
+
+    own = task_from_yaml(_line_yaml('feed: auto'), 'line.yaml')
+    assert own.feed_auto and own.feed_mm_s == pytest.approx(500.0)  # the task's 30 m/min
+    assert plan_feed(own, PAPER).rounds == 0  # 30 m/min holds on the paper machine: kept
+    over = task_from_yaml(_line_yaml('feed: auto'), 'line.yaml', feed_m_min=60)
+    assert over.feed_auto and over.feed_mm_s == pytest.approx(1000.0)  # --feed 60: planned under 60
+
+
+@pytest.mark.parametrize(
+    'value, shown',
+    [
+        ('fast', "'fast'"),
+        ('auto:-5', "'auto:-5'"),
+        ('auto:0', "'auto:0'"),
+        ('auto:2000', "'auto:2000'"),
+        ('auto:nan', "'auto:nan'"),
+        ('autox', "'autox'"),
+        ('60', '60'),
+        ('true', 'true'),
+    ],
+)
+def test_a_bad_feed_value_is_one_line_with_its_position(value, shown):
+    from hexa_cam.task import task_from_yaml
+
+    text = _line_yaml(f'feed: {value}')
+    line = text.splitlines().index(f'feed: {value}') + 1
+    with pytest.raises(TaskError) as err:
+        task_from_yaml(text, 'part.yaml')
+    msg = str(err.value)
+    assert len(msg.splitlines()) == 1
+    assert msg.startswith(f'part.yaml:{line}:7: feed: expected programmed, auto or auto:F (F in m/min, 0.001 to 1000)')
+    assert shown in msg

@@ -199,3 +199,19 @@ def test_a_streamed_run_holds_what_it_keeps_not_every_tick():
     assert n_long >= 3.9 * n_short
     assert (long_s - short_s) / (n_long - n_short) < 150
     assert (long_k - short_k) / (n_long - n_short) > 800
+
+
+def test_a_task_with_feed_auto_runs_the_plan_of_the_feed_auto_option(tmp_path):
+    """`feed: auto:60` in the task YAML is `--feed auto:60`: the same planned table, the same feed plan."""
+    from hexa_cam.task import builtin_task_text
+    from hexa_eval.runner import SimConfig, prepare
+
+    path = tmp_path / 'line.yaml'
+    path.write_text(builtin_task_text('paper-line') + 'feed: auto:60\n')
+    asked, option = prepare(SimConfig(task=str(path))), prepare(SimConfig(feed_m_min='auto:60'))
+    assert asked.task.duration_s == option.task.duration_s > 1.475  # slower than at a constant 60 m/min
+    assert np.array_equal(asked.table.length_mm, option.table.length_mm)
+    assert np.array_equal(asked.table.velocity_mm_s, option.table.velocity_mm_s)
+    a, b = dict(asked.task.plan_summary), dict(option.task.plan_summary)
+    a.pop('plan_s'), b.pop('plan_s')
+    assert a == b and a['programmed_feed_m_min'] == 60.0

@@ -56,6 +56,7 @@ _TOP_KEYS = (
     'name',
     'units',
     'feed_m_min',
+    'feed',
     'rapid_m_min',
     'accel_m_s2',
     'T_c_ms',
@@ -260,7 +261,38 @@ def normalize(r: Reader, default_name: str) -> dict:
     out['segments'] = [
         _segment_spec(r, item, ('segments', i), scale, out, default_orientation) for i, item in enumerate(items)
     ]
+    if 'feed' in doc:
+        plan, cap = feed_plan_value(r, doc['feed'], ('feed',))
+        if plan == 'auto':
+            out = apply_feed(out, cap) if cap is not None else out
+            out['feed'] = 'auto'
     return out
+
+
+#: ``feed:`` of a task: the programmed timing (the default), or the highest feed the legs hold
+#: (hexa_cam.feed_plan: planned on the machine the task runs on, never above F).
+FEED_PLANS = ('programmed', 'auto')
+
+
+def feed_plan_value(r: Reader, value, path) -> tuple[str, float | None]:
+    """('programmed' | 'auto', F in m/min or None) of a ``feed:`` value: programmed, auto or auto:F
+    (auto:F plans under F, as --feed auto:F: every cutting segment's feedrate becomes F)."""
+    why = f'expected programmed, auto or auto:F (F in m/min, {MIN_FEED_M_MIN:g} to {MAX_FEED_M_MIN:g}), got {_describe(value)}'
+    if not isinstance(value, str):
+        r.fail(path, why)
+    text = value.strip()
+    if text in FEED_PLANS:
+        return text, None
+    head, sep, rest = text.partition(':')
+    if head != 'auto' or not sep:
+        r.fail(path, why)
+    try:
+        cap = float(rest)
+    except ValueError:
+        r.fail(path, why)
+    if not (math.isfinite(cap) and MIN_FEED_M_MIN <= cap <= MAX_FEED_M_MIN):
+        r.fail(path, why)
+    return 'auto', float(cap)
 
 
 def _segment_spec(r: Reader, item, path, scale, top, default_orientation) -> dict:

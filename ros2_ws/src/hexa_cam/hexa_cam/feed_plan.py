@@ -32,6 +32,7 @@ import numpy as np
 
 from hexa_cam.exceptions import FeedPlanError, TaskError
 from hexa_cam.task import Task
+from hexa_common.limits import Limit
 from hexa_plant import kinematics
 
 #: TOPP-RA grid step in the task's own time (s), and at most this many grid points.
@@ -44,6 +45,23 @@ SMOOTH_HALF_S = 0.01
 NODES_PER_CELL = 2
 MAX_ROUNDS = 12
 CAP_SAFETY = 0.95
+
+
+#: The cam node's ``feed_plan`` parameter (hexa_ros.params.ParamSpec.of): the task's programmed timing,
+#: or the plan (its cap: the node's feed_m_min, else the task's F). A task's ``feed: auto`` plans
+#: whatever the parameter says.
+FEED_PLAN_LIMIT = Limit(str, choices=('programmed', 'auto'), help="the task's timing, or the highest feed the legs hold")
+
+
+def wants_plan(task: Task, auto: bool) -> bool:
+    """Whether ``task`` is to be planned: feed auto asked for (--feed auto, a node's feed_plan) or
+    in the task (``feed: auto``); never a task already planned."""
+    return (auto or task.feed_auto) and not isinstance(task, RetimedTask)
+
+
+def planned(task: Task, machine, auto: bool = False, **kwargs) -> 'FeedPlan | None':
+    """The feed plan of ``task`` on ``machine`` where wants_plan(task, auto), else None."""
+    return plan_feed(task, machine, **kwargs) if wants_plan(task, auto) else None
 
 
 def auto_feed(value):
@@ -138,7 +156,7 @@ class RetimedTask(Task):
 
     def to_document(self) -> dict:
         doc = self.base.to_document()
-        doc['feed_plan'] = 'auto'  # informative: the document alone times the task at its F
+        doc['feed'] = 'auto'  # rebuilt and planned on the same machine, the same timing
         return doc
 
 

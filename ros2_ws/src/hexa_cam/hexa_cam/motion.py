@@ -339,6 +339,11 @@ class Task:
         cutting = [f for f, rapid in zip(self.feeds_mm_s, self.rapid) if not rapid]
         return float(cutting[0] if cutting else self.feeds_mm_s[0])
 
+    @property
+    def feed_auto(self) -> bool:
+        """The task asks for the highest feed the legs hold (``feed: auto``; hexa_cam.feed_plan.planned)."""
+        return self._document.get('feed') == 'auto'
+
     def __repr__(self):
         return f'Task({self.name!r}, {len(self.segments)} segments, {self.length_mm:.3f} mm, {self.duration_s:.6f} s)'
 

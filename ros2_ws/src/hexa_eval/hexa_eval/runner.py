@@ -171,13 +171,15 @@ def prepare(config: SimConfig) -> Prepared:
         raise InputError(
             'controller', config.controller, 'its set-points come from outside hexa: the node graph runs it (hexa run)'
         )
-    from hexa_cam.feed_plan import plan_feed
+    from hexa_cam.feed_plan import planned
 
     auto, programmed = auto_feed(config.feed_m_min)
     task = load_task(config.task, feed_m_min=programmed if auto else config.feed_m_min)
     machine = load_machine(config.machine)
-    if auto:  # the highest feed the legs hold, never above the programmed F ('auto:F' or the task's)
-        task = plan_feed(task, machine).task
+    # feed auto (the run's, or the task's own `feed: auto`): the highest feed the legs hold, never
+    # above the programmed F ('auto:F' or the task's)
+    plan = planned(task, machine, auto)
+    task = plan.task if plan is not None else task
     check_allocation(config, task.duration_s, _arcs(task), T_c_s=config.T_c_s or task.T_c_s, chord_mm=task.chord_mm)
     if not any(task.cutting):
         # the summary is taken over the cutting ticks: say so now, not after the run

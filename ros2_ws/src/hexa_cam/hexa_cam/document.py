@@ -277,7 +277,8 @@ FEED_PLANS = ('programmed', 'auto')
 def feed_plan_value(r: Reader, value, path) -> tuple[str, float | None]:
     """('programmed' | 'auto', F in m/min or None) of a ``feed:`` value: programmed, auto or auto:F
     (auto:F plans under F, as --feed auto:F: every cutting segment's feedrate becomes F)."""
-    why = f'expected programmed, auto or auto:F (F in m/min, {MIN_FEED_M_MIN:g} to {MAX_FEED_M_MIN:g}), got {_describe(value)}'
+    rule = f'programmed, auto or auto:F (F in m/min, {MIN_FEED_M_MIN:g} to {MAX_FEED_M_MIN:g})'
+    why = f'expected {rule}, got {_describe(value)}'
     if not isinstance(value, str):
         r.fail(path, why)
     text = value.strip()

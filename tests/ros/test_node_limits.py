@@ -9,6 +9,7 @@ import subprocess
 
 import pytest
 
+from hexa_cam.feed_plan import FEED_PLAN_LIMIT
 from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, PLANT_LIMITS, SIM_LIMITS
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 
@@ -42,6 +43,8 @@ EXPECTED = {
     'cam': [
         ('', ('task', 'machine', 'feed_m_min', 'T_p_s', 'T_c_s', 'chord_mm', 'derivatives')),
         ('', {'cad_resolution_mm': ERROR_LIMITS['cad_resolution_mm']}),
+        # feed auto: the plan's own row, and the machine it is planned on (a machine row)
+        ('', {'feed_plan': FEED_PLAN_LIMIT, 'plan_machine': SIM_LIMITS['controller_machine']}),
     ],
     'path_follower': [
         ('', ('order', 'T_p_s', 'T_s_s', 'accel_max_mm_s2', 'controller', 'servo')),
@@ -49,7 +52,7 @@ EXPECTED = {
         ('', GAIN_LIMITS),
     ],
     'servo': [('', ('servo', 'T_p_s', 'T_s_s', 'controller')), ('', GAIN_LIMITS)],
-    'evaluator': [('', None), ('errors', None), ('gains', None), ('axis', None)],
+    'evaluator': [('', None), ('errors', None), ('gains', None), ('axis', None), ('', {'feed_plan': FEED_PLAN_LIMIT})],
     'recorder': [],
 }
 #: The nodes' own numeric parameters, which are no configuration field (and so have no row).

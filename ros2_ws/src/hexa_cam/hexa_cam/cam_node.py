@@ -1,6 +1,10 @@
 """cam: the CAM stage as a node. Publishes once, reliable + transient_local:
 /hexa/task (JSON task document), /hexa/nominal_path (theoretical path at T_c) and
-/hexa/setpoints (actuator set-point table at k T_p, nominal machine, with rates)."""
+/hexa/setpoints (actuator set-point table at k T_p, nominal machine, with rates).
+
+Feed auto (feed_plan: auto, or the task's own ``feed: auto``): the task is retimed by
+hexa_cam.feed_plan on plan_machine (the machine whose limits the legs must hold; hexa_eval.runner.prepare
+plans on the run's machine too) before any table is made, so every topic carries the planned timing."""
 
 from __future__ import annotations
 
@@ -10,6 +14,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from hexa_cam.feed_plan import FEED_PLAN_LIMIT, planned
 from hexa_cam.setpoints import check_task, setpoint_table, theoretical_path
 from hexa_cam.task import load_task
 from hexa_common.limits import SIM_LIMITS
@@ -29,6 +34,20 @@ PARAMS = [
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'built-in machine name or machine YAML path'),
     ParamSpec.of(
         'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
+    ),
+    ParamSpec.of(
+        'feed_plan',
+        FEED_PLAN_LIMIT,
+        'programmed',
+        "programmed: the task's timing; auto: the highest feed the legs hold, never above feed_m_min (else the "
+        "task's F); a task with feed: auto is planned either way",
+    ),
+    ParamSpec.of(
+        'plan_machine',
+        SIM_LIMITS['controller_machine'],
+        None,
+        "the machine whose leg limits the feed plan keeps ('': machine)",
+        unset='',
     ),
     ParamSpec.of('T_p_s', SIM_LIMITS['T_p_s'], 0.010, 'path-following cycle T_p [s]'),
     ParamSpec.of(
@@ -52,6 +71,12 @@ class Cam(Node):
         p = declare_all(self, PARAMS)
         task = load_task(p['task'], feed_m_min=p['feed_m_min'] or None)
         machine = load_machine(p['machine'])
+        plan = planned(
+            task, load_machine(p['plan_machine']) if p['plan_machine'] else machine, p['feed_plan'] == 'auto'
+        )
+        if plan is not None:
+            task = plan.task
+            self.get_logger().debug(f'{task.name}: feed plan {plan.summary()}')
         check_task(task, machine)
         # The same calls as hexa_eval.runner.prepare (the CAD precision is an error source).
         table = setpoint_table(

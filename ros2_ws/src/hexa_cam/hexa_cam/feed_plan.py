@@ -50,7 +50,9 @@ CAP_SAFETY = 0.95
 #: The cam node's ``feed_plan`` parameter (hexa_ros.params.ParamSpec.of): the task's programmed timing,
 #: or the plan (its cap: the node's feed_m_min, else the task's F). A task's ``feed: auto`` plans
 #: whatever the parameter says.
-FEED_PLAN_LIMIT = Limit(str, choices=('programmed', 'auto'), help="the task's timing, or the highest feed the legs hold")
+FEED_PLAN_LIMIT = Limit(
+    str, choices=('programmed', 'auto'), help="the task's timing, or the highest feed the legs hold"
+)
 
 
 def wants_plan(task: Task, auto: bool) -> bool:

@@ -83,8 +83,6 @@ def sim_config(args):
         raise UsageError(f'{option_labels(exc, sources)}: {exc.why}') from None
     except (ValueError, TypeError) as exc:
         raise UsageError(f'--set: {exc}') from None
-    if getattr(args, 'command', None) == 'run' and str(config.feed_m_min).lower().startswith('auto'):
-        raise UsageError(f'--feed {config.feed_m_min}: the node graph does not take feed auto yet (hexa sim does)')
     return config
 
 

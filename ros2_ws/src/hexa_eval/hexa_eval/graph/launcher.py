@@ -153,6 +153,7 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
         result.summary = summary  # the evaluator's live numbers
         result.wall_s = wall_s
         result.abort, result.controller = summary_doc.get('abort'), prep.profile.summary()
+        result.feed_plan = summary_doc['result'].get('feed_plan')  # feed auto: the evaluator's report
         return result
     doc = summary_doc['result']
     n = int(summary_doc['n_ticks'])
@@ -187,6 +188,7 @@ def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):
         ticking_wall_s=float(doc.get('ticking_wall_s', 0.0)),
         abort=summary_doc.get('abort'),
         controller=prep.profile.summary(),
+        feed_plan=doc.get('feed_plan'),
     )
 
 

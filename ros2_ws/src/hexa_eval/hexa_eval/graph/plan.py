@@ -191,7 +191,12 @@ def node_plan(
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
+    from hexa_cam.feed_plan import auto_feed
     from hexa_cnc.controller import command_interface, load_profile, servo_law
+
+    # feed auto ('auto', 'auto:F'): the cam plans under F (0: the task's) on the run's machine, as
+    # hexa_eval.runner.prepare does; the evaluator's config carries the same 'auto' (flatten_config)
+    auto, feed = auto_feed(c.feed_m_min)
 
     profile = load_profile(c.controller)
     if profile.setpoints == 'external':
@@ -216,7 +221,9 @@ def node_plan(
                 **no_clock,
                 'task': c.task,
                 'machine': c.controller_machine or c.machine,
-                'feed_m_min': float(c.feed_m_min or 0.0),
+                'feed_m_min': float(feed or 0.0),
+                'feed_plan': 'auto' if auto else 'programmed',
+                'plan_machine': c.machine,
                 'T_p_s': c.T_p_s,
                 'T_c_s': float(c.T_c_s or 0.0),
                 'chord_mm': -1.0 if c.chord_mm is None else float(c.chord_mm),
@@ -243,7 +250,7 @@ def node_plan(
                 # a Cartesian planner's input: the task, on the machine the CNC believes
                 'task': c.task,
                 'machine': c.controller_machine or c.machine,
-                'feed_m_min': float(c.feed_m_min or 0.0),
+                'feed_m_min': float(feed or 0.0),  # a planner plans its own timing: the programmed F
             },
         ),
     ]

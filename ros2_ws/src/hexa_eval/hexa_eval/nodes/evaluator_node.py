@@ -29,10 +29,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from hexa_cam.feed_plan import FEED_PLAN_LIMIT
 from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS
 from hexa_eval.bag import RunResult, TickStreams, task_feed_m_min
 from hexa_eval.exceptions import BagError, MetricsError
-from hexa_eval.runner import SimConfig, evaluate, evaluate_partial, prepare
+from hexa_eval.runner import SimConfig, _cut_path, _plan_report, evaluate, evaluate_partial, prepare
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros import conversions, qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
@@ -55,7 +56,7 @@ def config_specs(default: SimConfig | None = None) -> list[ParamSpec]:
     specs = []
     for name, value in flatten_config(config).items():
         group, _, field = name.rpartition('.')
-        limit = _GROUP_LIMITS[group][field]
+        limit = FEED_PLAN_LIMIT if name == 'feed_plan' else _GROUP_LIMITS[group][field]
         unset = _unset(limit)
         if unset is not None and value == unset:
             value = None
@@ -65,7 +66,12 @@ def config_specs(default: SimConfig | None = None) -> list[ParamSpec]:
                 name,
                 limit,
                 value,
-                f'SimConfig {name}: {what}' + (f' ({unset!r}: not set)' if unset is not None else ''),
+                (
+                    f'SimConfig feed_m_min auto (feed_m_min: its F): {what}'
+                    if name == 'feed_plan'
+                    else f'SimConfig {name}: {what}'
+                )
+                + (f' ({unset!r}: not set)' if unset is not None else ''),
                 unset=unset,
             )
         )
@@ -80,9 +86,16 @@ def _unset(limit):
 
 
 def flatten_config(config: SimConfig) -> dict:
-    """{name: value} with None as its row's "not set" value (the launcher writes exactly this)."""
+    """{name: value} with None as its row's "not set" value (the launcher writes exactly this).
+    A feed auto ('auto', 'auto:F': a text in a float field) is two parameters, as the cam node's:
+    feed_plan 'auto' and feed_m_min F (or not set: the task's)."""
+    from hexa_cam.feed_plan import auto_feed
+
     out = {}
     for key, value in config.to_dict().items():
+        if key == 'feed_m_min':
+            auto, value = auto_feed(value)
+            out['feed_plan'] = 'auto' if auto else 'programmed'
         if isinstance(value, dict):
             for sub, v in value.items():
                 out[f'{key}.{sub}'] = v
@@ -94,6 +107,8 @@ def flatten_config(config: SimConfig) -> dict:
 def unflatten_config(values: dict) -> SimConfig:
     doc = {}
     optional = {f for f, v in SimConfig().to_dict().items() if v is None}
+    values = dict(values)
+    auto = values.pop('feed_plan', 'programmed') == 'auto'
     for name, value in values.items():
         if '.' in name:
             key, sub = name.split('.', 1)
@@ -102,6 +117,9 @@ def unflatten_config(values: dict) -> SimConfig:
             doc[name] = None
         else:
             doc[name] = value
+    if auto:  # SimConfig's feed auto: 'auto' under the task's F, 'auto:F' under F
+        cap = doc.get('feed_m_min')
+        doc['feed_m_min'] = 'auto' if cap is None else f'auto:{cap:g}' if float(f'{cap:g}') == cap else f'auto:{cap!r}'
     return SimConfig.from_dict(doc)
 
 
@@ -201,6 +219,9 @@ class Evaluator(Node):
             self.config, ticks, errors, summary, st, 0.0, task_feed_m_min(self.prep.task)
         )
         self.result.abort = self.abort
+        # feed auto: the plan's programmed vs planned feed and cycle time, and the simulated feed
+        # (what hexa sim reports: hexa_eval.runner._plan_report)
+        self.result.feed_plan = _plan_report(self.prep, *_cut_path(self.prep, ticks.t_s, ticks.position_mm))
         self.result.controller = self.prep.profile.summary()
         self.summary = summary if summary is not None else False
         k = (np.asarray(self.streams.stamps(), dtype=np.int64) - int(st['t0_ns'])) // int(st['T_s_ns'])

@@ -229,3 +229,50 @@ def test_bad_dt_is_refused():
     for bad in (0.0, -1.0, math.nan, math.inf, 2.0):
         with pytest.raises(ValueError, match='dt_s'):
             check(task, PAPER, bad)
+
+
+# -- a controller's set-points at the servo ticks (check_ticks) -----------------------------------
+def test_tick_rates_are_the_exact_central_differences_of_a_sinusoid():
+    """For q = L0 + A (1 - cos w t), the stencils' exact values at the ticks (not the derivatives):
+    v = A sin(w t) sin(w h) / h, a = A cos(w t) 4 sin^2(w h / 2) / h^2,
+    j = -A sin(w t) sin(w h) 4 sin^2(w h / 2) / h^3."""
+    from hexa_cam.check import tick_rates
+
+    h, A, w = 1e-3, 40.0, 2 * math.pi * 3.0
+    t = np.arange(0, 1001) * h  # three periods: at rest (v = 0) at both ends, a = A w^2 there
+    q = 1500.0 + A * (1 - np.cos(w * t))[:, None] * np.array([1, -0.5, 0.25, 1, 2, -1])[None, :]
+    r = tick_rates(q, h)
+    gain = np.array([1, -0.5, 0.25, 1, 2, -1])[None, :]
+    s, c, s2 = np.sin(w * t)[:, None], np.cos(w * t)[:, None], 4 * math.sin(w * h / 2) ** 2
+    inner = slice(2, -2)  # the ends see the rest before and the hold after
+    assert_allclose(r['speed'][inner], (A * s * math.sin(w * h) / h * gain)[inner], rtol=0, atol=1e-6)
+    assert_allclose(r['accel'][inner], (A * c * s2 / h**2 * gain)[inner], rtol=0, atol=1e-4)
+    assert_allclose(r['jerk'][inner], (-A * s * math.sin(w * h) * s2 / h**3 * gain)[inner], rtol=0, atol=0.5)
+    # the ends: the acceleration of the cosine meets the rest (a step of A w^2 read over 2h)
+    assert r['jerk'][0, 0] == pytest.approx(A * math.cos(w * h) * s2 / h**2 / (2 * h), rel=1e-9)  # a_1 vs a_-1 = 0
+
+
+def test_check_ticks_reports_every_tick_over_a_limit_once():
+    from hexa_cam.check import check_ticks, tick_rates
+
+    h, A, w = 1e-3, 40.0, 2 * math.pi * 3.0
+    t = np.arange(0, 1001) * h
+    q = 1500.0 + A * (1 - np.cos(w * t))[:, None] * np.ones((1, 6))
+    v_peak = A * math.sin(w * h) / h  # the stencil's peak, at sin(w t) = +-1
+    machine = dataclasses.replace(
+        PAPER, leg_speed_max_mm_s=0.9 * v_peak, leg_accel_max_mm_s2=None, leg_jerk_max_mm_s3=None
+    )
+    seg = (t > 0.0835).astype(int)  # two "segments": the first run over the limit is cut at its peak
+    report = check_ticks(t, q, machine, h, seg, lambda k: f'segment {k}', name='sine')
+    assert set(report.limits) == {'leg_speed'} and {v.measure for v in report.violations} == {'leg_speed'}
+    over = np.abs(tick_rates(q, h)['speed'][:, 0]) > 0.9 * v_peak
+    runs = np.diff(np.concatenate([[0], over.astype(int), [0]]))
+    n_runs = int((runs == 1).sum()) + int(over[t > 0.0835][0] and over[t <= 0.0835][-1])  # + the cut one
+    assert n_runs == 7 and len(report.violations) == 7 * 6  # 6 half-waves over, one cut in two; 6 legs
+    for v in report.violations:
+        span = (t >= v.t_start_s) & (t <= v.t_end_s)
+        assert over[span].all() and not v.between_samples
+        assert v.peak == pytest.approx(np.abs(tick_rates(q, h)['speed'][span, 0]).max(), rel=1e-12)
+        assert v.where == f'segment {v.segment}' and v.limit == 0.9 * v_peak
+    peak = max(p.value for p in report.peaks if p.measure == 'leg_speed')
+    assert peak == pytest.approx(v_peak, rel=1e-5)

@@ -135,5 +135,132 @@ def test_hexa_sim_feed_auto_streamed_and_its_bad_values(capsys):
         assert main(['sim', 'paper-line', f'--feed={bad}']) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and err.startswith('--feed'), err
-    assert main(['run', 'paper-line', '--feed', 'auto']) == 2
-    assert 'node graph' in capsys.readouterr().err
+    # hexa run takes feed auto now (tests/ros/test_feed_auto_graph.py), and refuses a bad one alike
+    assert main(['run', 'paper-line', '--feed', 'auto:0']) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith('--feed auto:0'), err
+
+
+# -- --controller: the set-points a controller makes, checked at the servo ticks -----------------
+CORNER_NC = """%
+(an L at 12 m/min with a G64 P0.5 corner)
+G21 G90 G17 G94
+G64 P0.5
+G0 X500 Y20 Z1200
+G1 X700 F12000
+G1 Y220
+M2
+%
+"""
+
+
+def _check_json(capsys, *args):
+    code = main(['check', *args, '--json'])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def _profile_with_acceleration(tmp_path, accel_mm_s2: float) -> str:
+    from importlib import resources
+
+    text = (resources.files('hexa_cnc') / 'profiles' / 'linuxcnc.yaml').read_text()
+    assert 'max_acceleration_mm_s2: 10000.0' in text
+    path = tmp_path / 'linuxcnc-hard.yaml'
+    path.write_text(text.replace('max_acceleration_mm_s2: 10000.0', f'max_acceleration_mm_s2: {accel_mm_s2}'))
+    return str(path)
+
+
+def _finite_differences(q, h):
+    """Leg speed, acceleration and jerk at the ticks, computed here on their own: the axes at rest
+    before the first tick and held after the last (edge padding), np.gradient's central differences
+    for the speed and the jerk, the second difference for the acceleration."""
+    n, pad = q.shape[0], 3
+    qp = np.pad(q, ((pad, pad), (0, 0)), mode='edge')
+    v = np.gradient(qp, h, axis=0)[pad : pad + n]
+    a_all = np.zeros_like(qp)
+    a_all[1:-1] = (qp[2:] - 2.0 * qp[1:-1] + qp[:-2]) / (h * h)
+    a = a_all[pad : pad + n]
+    j = np.gradient(a_all, h, axis=0)[pad : pad + n]
+    return np.abs(v), np.abs(a), np.abs(j)
+
+
+def _trajectory(program, profile):
+    from hexa_cam.setpoints import setpoint_table
+    from hexa_cam.task import load_task
+    from hexa_cnc.controller import load_profile, setpoint_source
+    from hexa_plant.config import load_machine
+
+    task, machine = load_task(program), load_machine('paper')
+    src = setpoint_source(
+        load_profile(profile), table=setpoint_table(task, machine, 0.01), task=task, machine=machine,
+        T_p_s=0.01, T_s_s=0.001,
+    )  # fmt: skip
+    t, q, vel = src.trajectory()
+    return t, q, vel, machine
+
+
+@pytest.mark.parametrize('hard', [False, True])
+def test_a_corner_the_paper_timing_holds_but_linuxcncs_planner_does_not(tmp_path, capsys, hard):
+    program = tmp_path / 'corner.nc'
+    program.write_text(CORNER_NC)
+    profile = _profile_with_acceleration(tmp_path, 30000.0) if hard else 'linuxcnc'
+    code, paper = _check_json(capsys, str(program))
+    assert code == 0 and paper['feasible'] and 'controller' not in paper  # quintic ramps, a stop at the corner
+    code, doc = _check_json(capsys, str(program), '--controller', profile)
+    c = doc['controller']
+    assert code == 1 and doc['exit'] == 1 and doc['feasible'] is False and doc['task_timing_feasible'] is True
+    assert c['name'] == 'linuxcnc' and c['setpoints'] == 'cartesian_planner' and c['T_s_s'] == 0.001
+    assert c['n_violations'] == len(c['violations']) > 0
+    measures = {v['measure'] for v in c['violations']}
+    assert measures == ({'leg_jerk', 'leg_accel'} if hard else {'leg_jerk'})
+    # every violation names the controller and the G-code line it is on (the blend: the line it leaves)
+    assert all(v['where'].startswith('linuxcnc: segment ') for v in c['violations'])
+    assert {v['where'].split('(')[1].rstrip(')') for v in c['violations']} == {
+        f'line, {program}:6',
+        f'line, {program}:7',
+    }
+    # the numbers, against finite differences computed here on the controller's own trajectory
+    t, q, vel, machine = _trajectory(str(program), profile)
+    h = 1e-3
+    assert np.allclose(np.diff(t), h, rtol=0, atol=1e-12)
+    v, a, j = _finite_differences(q, h)
+    assert float(np.abs(v - np.abs(vel)).max()) < 0.02 * v.max()  # the cubic's own speed, to O(h^2)
+    by = {'leg_speed': v, 'leg_accel': a, 'leg_jerk': j}
+    for p in c['peaks']:
+        if p['measure'] in by:
+            leg = int(p['channel'].split()[1]) - 1
+            assert p['value'] == pytest.approx(by[p['measure']][:, leg].max(), rel=1e-9, abs=1e-9)
+    limits = {
+        'leg_speed': machine.leg_speed_max_mm_s,
+        'leg_accel': machine.leg_accel_max_mm_s2,
+        'leg_jerk': machine.leg_jerk_max_mm_s3,
+    }
+    for name, values in by.items():
+        over = values > limits[name]
+        mine = [x for x in c['violations'] if x['measure'] == name]
+        covered = np.zeros_like(over)
+        for x in mine:
+            leg = int(x['channel'].split()[1]) - 1
+            k = int(round(x['t_peak_s'] / h))
+            assert x['peak'] == pytest.approx(values[k, leg], rel=1e-9)
+            assert x['limit'] == limits[name] and x['excess_pct'] == pytest.approx(
+                100.0 * (values[k, leg] / limits[name] - 1.0), rel=1e-9
+            )
+            span = (t >= x['t_start_s'] - 1e-9) & (t <= x['t_end_s'] + 1e-9)
+            assert over[span, leg].all()  # a violation spans ticks over the limit only ...
+            covered[span, leg] = True
+        assert np.array_equal(covered, over), name  # ... and every tick over it is in one
+    if hard:  # 30 m/s^2 on the tool: the legs' acceleration peaks over the machine's 10 m/s^2
+        assert a.max() > 1.2 * machine.leg_accel_max_mm_s2
+
+
+def test_controller_paper_is_todays_check_bit_for_bit(capsys, tmp_path):
+    code_a, a = _check_json(capsys, 'paper-line', '--feed', '60')
+    code_b, b = _check_json(capsys, 'paper-line', '--feed', '60', '--controller', 'paper')
+    assert code_a == code_b == 1 and a == b and 'controller' not in a
+
+
+def test_a_bad_controller_is_one_line(tmp_path):
+    for bad in ('nowhere', str(tmp_path / 'missing.yaml')):
+        r = hexa('check', 'paper-line', '--controller', bad)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert 'Traceback' not in r.stderr

@@ -539,3 +539,91 @@ def _violations(task, ev, q, t, seg, f, slim, k, c, tr, fr, sign) -> list:
         Violation(name, ch, s, segment_label(task, s), min(ta, T), min(tb, T), min(tp, T), sign * fp, sign * slim, btw)
         for ch, s, ta, tb, tp, fp, btw, _, _ in runs
     ]
+
+
+# ============================================================================ a controller's trajectory
+
+#: What a controller's set-points are checked against: its legs' stroke and dynamics (the geometry
+#: of the path, joint cones, interference, conditioning, is the task's: hexa_cam.check.check).
+TICK_MEASURES = ('leg_length_max', 'leg_length_min', 'leg_speed', 'leg_accel', 'leg_jerk')
+
+
+def tick_rates(length_mm: np.ndarray, h_s: float) -> dict:
+    """Leg speed, acceleration and jerk of joint set-points given every h_s (one row per servo tick),
+    by finite differences at the ticks: v_k = (q_k+1 - q_k-1) / 2h, a_k = (q_k+1 - 2 q_k + q_k-1) / h^2,
+    j_k = (a_k+1 - a_k-1) / 2h (the analytic check's jerk stencil: an acceleration step reads step / 2h
+    in both). The axes are at rest before the first tick and held at the last one after it (what
+    every set-point source does), so each measure has a value at every tick. Signed, (n, 6) each."""
+    q = np.asarray(length_mm, dtype=float)
+    h = float(h_s)
+    p = np.concatenate([np.repeat(q[:1], 2, axis=0), q, np.repeat(q[-1:], 2, axis=0)])  # k = -2 .. n+1
+    v = (p[3:-1] - p[1:-3]) / (2.0 * h)
+    acc = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / (h * h)  # k = -1 .. n
+    return {'speed': v, 'accel': acc[1:-1], 'jerk': (acc[2:] - acc[:-2]) / (2.0 * h)}
+
+
+def check_ticks(
+    t_s: np.ndarray,
+    length_mm: np.ndarray,
+    machine,
+    h_s: float,
+    segment: np.ndarray,
+    label,
+    *,
+    name: str,
+    length_path_mm: float = 0.0,
+) -> CheckReport:
+    """Check joint set-points given at servo ticks (a controller's trajectory: t_s (n,), length_mm
+    (n, 6), spacing h_s) against the machine's stroke and leg speed/acceleration/jerk limits.
+
+    The set-points exist at the ticks only (the drive is handed one per tick): every measure is the
+    finite difference of tick_rates at the ticks, with no refinement between them. segment (n,)
+    names the task segment each tick belongs to (-1: none) and label(k) its words for a report;
+    violations and peaks are those of check(), their ``where`` is the label."""
+    t = np.asarray(t_s, dtype=float)
+    q = np.asarray(length_mm, dtype=float)
+    seg = np.asarray(segment, dtype=int)
+    rates = tick_rates(q, h_s)
+    data = {
+        'leg_length_max': q,
+        'leg_length_min': q,
+        'leg_speed': np.abs(rates['speed']),
+        'leg_accel': np.abs(rates['accel']),
+        'leg_jerk': np.abs(rates['jerk']),
+    }
+    limits = {k: v for k, v in machine_limits(machine).items() if k in TICK_MEASURES}
+    violations, peaks = [], []
+    cut = np.flatnonzero(np.diff(seg) != 0) + 1  # a new segment starts a new run
+    for measure in TICK_MEASURES:
+        sign = 1.0 if MEASURES[measure].upper else -1.0
+        f = sign * data[measure]
+        limit = limits.get(measure)
+        for ch in range(f.shape[1]):
+            j = int(np.argmax(f[:, ch]))
+            peaks.append(Peak(measure, ch, float(data[measure][j, ch]), float(t[j]), label(int(seg[j])), limit))
+        if limit is None:
+            continue
+        bad = f > sign * limit
+        for ch in np.flatnonzero(bad.any(axis=0)):
+            edge = np.diff(np.concatenate([[0], bad[:, ch].astype(np.int8), [0]]))
+            for a, z in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)):
+                bounds = np.concatenate([[a], cut[(cut > a) & (cut < z)], [z]])
+                for p0, p1 in zip(bounds[:-1], bounds[1:]):
+                    k = p0 + int(np.argmax(f[p0:p1, ch]))
+                    violations.append(
+                        Violation(
+                            measure,
+                            int(ch),
+                            int(seg[k]),
+                            label(int(seg[k])),
+                            float(t[p0]),
+                            float(t[p1 - 1]),
+                            float(t[k]),
+                            float(data[measure][k, ch]),
+                            float(limit),
+                            False,
+                        )
+                    )
+    violations.sort(key=lambda v: (v.t_start_s, v.measure, v.channel))
+    duration = float(t[-1] - t[0]) if t.size else 0.0
+    return CheckReport(name, machine.name, duration, length_path_mm, float(h_s), limits, violations, peaks)

@@ -1,9 +1,11 @@
-"""`hexa check TASK --machine M [--feed F | --feed auto] [--json] [--plot DIR]`: can this machine
-physically do this task, and at what feed? (hexa_cam.check, hexa_cam.feed_plan, docs/check.md)
+"""`hexa check TASK --machine M [--feed F | --feed auto] [--controller P] [--json] [--plot DIR]`: can
+this machine physically do this task, and at what feed? (hexa_cam.check, hexa_cam.feed_plan, docs/check.md)
 
 Exit 0 feasible, 1 infeasible (the report says why), 2 bad input (one line). Options are read as
 text and validated here, so that a bad value is one line like every other input error.
-(A `--controller` profile option belongs to the controller profiles of a later issue.)
+With a controller profile whose set-points are not the CAM's table interpolated as the paper does
+(linuxcnc: its own planner), the legs follow that controller's joint set-points: they are checked
+too, at the servo ticks (hexa_cam.check.check_ticks), and the verdict on the leg dynamics is theirs.
 """
 
 from __future__ import annotations
@@ -73,6 +75,13 @@ def register(sub):
         help='write the set-point table of the checked timing (CSV: t_s, L1..L6 mm, dL1..dL6 mm/s, ddL1..ddL6 mm/s^2)',
     )
     p.add_argument('--tp', default='10', metavar='MS', help='set-point period of --table in ms (10)')
+    p.add_argument(
+        '--controller',
+        default='paper',
+        metavar='PROFILE',
+        help='controller profile (paper, linuxcnc, jtc or a profile YAML): one that makes its own set-points '
+        "(linuxcnc) has them checked at the servo ticks too (paper: the CAM's timing only)",
+    )
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument(
         '--plot',
@@ -96,10 +105,17 @@ def cmd_check(args) -> int:
         if Path(args.table).is_dir():
             raise UsageError(f'--table {args.table}: is a directory (a CSV file is written)')
         check_dir('--table', Path(args.table).absolute().parent)
+    from hexa_cnc.controller import load_profile
+
+    profile = load_profile(args.controller)  # a bad profile: one line, before any work
+    if profile.setpoints == 'external':
+        raise UsageError(f'--controller {args.controller}: its set-points come from outside hexa: nothing to check')
     machine = load_machine(args.machine)
     task = load_task(args.task, feed_m_min=feed)
     plan = programmed = None
-    if auto:
+    from hexa_cam.feed_plan import wants_plan
+
+    if wants_plan(task, auto):  # --feed auto, or the task's own `feed: auto`
         import sys
 
         from hexa_cam.exceptions import FeedPlanError
@@ -114,6 +130,10 @@ def cmd_check(args) -> int:
         task = plan.task
     report = check(task, machine, dt_s, keep_series=bool(args.plot))
     code = EXIT_FEASIBLE if report.feasible else EXIT_INFEASIBLE
+    ticks = None
+    if not profile.uses_run_order:  # the legs follow the controller's set-points, not the CAM's timing
+        ticks = controller_check(task, machine, profile, args.controller, dt_s, tp_s)
+        code = EXIT_FEASIBLE if controlled_feasible(report, ticks) else EXIT_INFEASIBLE
     written = []
     if args.table:
         written.append(_write_table(task, machine, tp_s, Path(args.table)))
@@ -130,14 +150,113 @@ def cmd_check(args) -> int:
                 'n_violations': len(programmed.violations),
                 'violations': [v.to_dict() for v in programmed.violations],
             }
+        if ticks is not None:
+            doc['task_timing_feasible'] = report.feasible
+            doc['feasible'] = code == EXIT_FEASIBLE
+            doc['controller'] = {
+                'name': profile.name,
+                **profile.summary(),
+                'checked_at': 'servo ticks',
+                'T_s_s': dt_s,
+                'T_p_s': tp_s,
+                **{k: v for k, v in ticks.to_dict().items() if k not in ('task', 'machine', 'dt_s')},
+            }
         doc['files'] = [str(w) for w in written]
         doc['exit'] = code
         print(json.dumps(doc, default=float))
     else:
         print(text_report(report, task, machine, plan, programmed))
+        if ticks is not None:
+            print(controller_text(ticks, report, profile, dt_s, tp_s))
         if written:
             print('wrote: ' + ', '.join(str(w) for w in written))
     return code
+
+
+# ============================================================================ a controller's set-points
+
+#: The measures a controller's set-points decide (its timing replaces the CAM's); the rest are the path's.
+LEG_DYNAMICS = ('leg_speed', 'leg_accel', 'leg_jerk')
+
+
+def controller_check(task, machine, profile, option: str, T_s_s: float, T_p_s: float):
+    """The controller's joint set-points at the servo ticks (its set-point source's trajectory(),
+    built as hexa_eval.runner.prepare builds it, on the nominal machine and without error sources),
+    checked against the stroke and leg speed/acceleration/jerk limits (hexa_cam.check.check_ticks)."""
+    from hexa_cam.check import check_ticks, segment_label
+    from hexa_cam.setpoints import setpoint_table
+    from hexa_cnc.controller import setpoint_source
+    from hexa_common.exceptions import HexaError
+
+    try:
+        table = setpoint_table(task, machine, T_p_s)
+        source = setpoint_source(profile, table=table, task=task, machine=machine, T_p_s=T_p_s, T_s_s=T_s_s)
+    except HexaError as exc:
+        raise UsageError(f'--controller {option}: {" ".join(str(exc).split())}') from None
+    t, q, _ = source.trajectory()
+    seg = tick_segments(source, task, t)
+    n = len(task.segments)
+
+    def label(k: int) -> str:
+        return f'{profile.name}: ' + (segment_label(task, k) if 0 <= k < n else 'after the path (end point held)')
+
+    return check_ticks(
+        t, q, machine, T_s_s, seg, label, name=f'{task.name} ({profile.name})', length_path_mm=task.length_mm
+    )
+
+
+def tick_segments(source, task, t):
+    """The task segment each servo tick belongs to: a Cartesian planner's segment in its trajectory
+    period (a blend arc: the segment it leaves), else the task's own at the tick's time."""
+    import numpy as np
+
+    planner, path = getattr(source, 'planner', None), getattr(source, 'path', None)
+    if planner is not None and path is not None:
+        k = np.clip(np.floor(t / path.period_s + 1e-9).astype(int), 0, path.segment.shape[0] - 1)
+        origin = np.array([tc.source for tc in planner.tcs] + [-1], dtype=int)
+        idx = np.asarray(path.segment, dtype=int)[k]
+        return origin[np.where((idx >= 0) & (idx < len(planner.tcs)), idx, -1)]
+    return task.locate(np.minimum(t, task.duration_s))[0]
+
+
+def controlled_feasible(report, ticks) -> bool:
+    """Under a controller that makes its own set-points: the path's limits (stroke, joint cones,
+    interference, clearance, conditioning) on the task, the legs' dynamics and stroke on its set-points."""
+    path_ok = not [v for v in report.violations if v.measure not in LEG_DYNAMICS]
+    return path_ok and ticks.feasible
+
+
+def controller_text(ticks, report, profile, T_s_s: float, T_p_s: float) -> str:
+    from hexa_cam.check import MEASURES
+
+    lines = [
+        f'controller {profile.name} (set-points: {profile.setpoints}, {profile.interpolator}): the legs follow its '
+        f'joint set-points, checked at the {T_s_s * 1e3:g} ms servo ticks (finite differences; T_p '
+        f'{T_p_s * 1e3:g} ms): {ticks.duration_s:.3f} s'
+    ]
+    if ticks.feasible:
+        lines.append('  FEASIBLE: its set-points keep every leg within its stroke, speed, acceleration and jerk')
+    else:
+        lines.append(f'  INFEASIBLE: {len(ticks.violations)} violation(s)')
+        lines += ['    ' + v.describe() for v in ticks.violations]
+    for name in ('leg_length_max', 'leg_length_min', 'leg_speed', 'leg_accel', 'leg_jerk'):
+        m = MEASURES[name]
+        mine = [p for p in ticks.peaks if p.measure == name]
+        worst = max(mine, key=lambda p: p.value if m.upper else -p.value).to_dict()
+        lim = f' (limit {worst["limit"]:.6g}, {worst["use_pct"]:.1f} %)' if worst['limit'] is not None else ''
+        label = 'max' if m.upper else 'min'
+        lines.append(
+            f'  {label} {m.what}: {worst["value"]:.6g} {m.unit}{lim}, {worst["channel"]}, t={worst["t_s"]:.4f} s, '
+            f'{worst["where"]}'
+        )
+    path_bad = [v for v in report.violations if v.measure not in LEG_DYNAMICS]
+    verdict = 'FEASIBLE' if controlled_feasible(report, ticks) else 'INFEASIBLE'
+    lines.append(
+        f'verdict under {profile.name}: {verdict} (leg dynamics from its set-points: '
+        f"{len(ticks.violations)} violation(s); the path's other limits on the task: {len(path_bad)}; the "
+        "CAM timing's leg dynamics above are not what the legs follow)"
+    )
+    return '\n'.join(lines)
 
 
 # ============================================================================ text

@@ -82,3 +82,12 @@ def test_the_launcher_asks_the_cam_and_the_evaluator_for_the_plan(config):
     plain = {s.name: s.params for s in node_plan(config.replace(feed_m_min=None), mode='lockstep', bag_dir=None)}
     assert plain['cam']['feed_plan'] == plain['evaluator']['feed_plan'] == 'programmed'
     assert unflatten_config({k: v for k, v in plain['evaluator'].items() if k not in own}).feed_m_min is None
+
+
+def test_a_task_that_asks_for_feed_auto_runs_the_same_plan_in_the_graph(config, sim, tmp_path):
+    """`feed: auto` in the task YAML, no option: the cam node and the evaluator plan it alike."""
+    path = tmp_path / 'short-line-auto.yaml'
+    path.write_text(Path(SHORT_LINE).read_text() + 'feed: auto\n')
+    graph = run_graph(config.replace(task=str(path), feed_m_min=None), composed=True)
+    assert graph.summary.to_dict() == sim.summary.to_dict()  # the same 270 ticks, the same finish
+    assert _plan(graph.feed_plan) == _plan(sim.feed_plan)

@@ -169,7 +169,7 @@ def prepare(config: SimConfig) -> Prepared:
         raise ValueError(f'servo must be one of {SERVO_MODES}, got {config.servo!r}')
     cross_check(config)
     profile = load_profile(config.controller)  # a bad profile is refused before any work
-    from hexa_cam.feed_plan import plan_feed
+    from hexa_cam.feed_plan import planned
 
     auto, programmed = auto_feed(config.feed_m_min)
     task = load_task(
@@ -179,8 +179,16 @@ def prepare(config: SimConfig) -> Prepared:
         ini=config.ini,
     )
     machine = load_machine(config.machine)
-    if auto:  # the highest feed the legs hold, never above the programmed F ('auto:F' or the task's)
-        task = plan_feed(task, machine).task
+    # feed auto (the run's, or the task's own `feed: auto`): the highest feed the legs hold, never
+    # above the programmed F ('auto:F' or the task's)
+    plan = planned(task, machine, auto)
+    if plan is not None and profile.setpoints == 'cartesian_planner':
+        raise InputError(
+            'feed_m_min',
+            config.feed_m_min,
+            f'feed auto times the CAM table; controller {profile.name} plans its own feed (its Cartesian planner)',
+        )
+    task = plan.task if plan is not None else task
     check_allocation(config, task.duration_s, _arcs(task), T_c_s=config.T_c_s or task.T_c_s, chord_mm=task.chord_mm)
     if not any(task.cutting):
         # the summary is taken over the cutting ticks: say so now, not after the run

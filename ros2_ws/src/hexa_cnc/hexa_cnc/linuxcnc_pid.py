@@ -46,35 +46,19 @@ returns the same bits for one axis.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hexa_cnc.exceptions import ControllerAbort, ServoError
-from hexa_cnc.servo import ServoCommand, _ServoBase
+from hexa_cnc.servo import ServoCommand, _ServoBase, law_parameter
 
 
 def _fail(field: str, what: str) -> ServoError:
     return ServoError(f'{__name__}: {field}: {what}')
 
 
-def _number(name, value, *, positive=False, nonnegative=False, allow_none=False):
+def _number(name, value, **checks):
     """A finite float (None when allowed), or ServoError naming the parameter."""
-    if value is None and allow_none:
-        return None
-    if isinstance(value, (bool, np.bool_)):
-        raise _fail(name, f'{value!r} is not a number')
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise _fail(name, f'{value!r} is not a number') from None
-    if not math.isfinite(out):
-        raise _fail(name, f'must be finite, got {out!r}')
-    if positive and out <= 0.0:
-        raise _fail(name, f'must be > 0, got {out!r}')
-    if nonnegative and out < 0.0:
-        raise _fail(name, f'must be >= 0, got {out!r}')
-    return out
+    return law_parameter(__name__, name, value, **checks)
 
 
 #: What ``command_deriv`` may be: pid.c's default dummy signal, or the set-point velocity wired in.

@@ -29,20 +29,28 @@ def _fail(field: str, what: str) -> ServoError:
     return ServoError(f'{__name__}: {field}: {what}')
 
 
-def _number(name, value, *, positive=False, nonnegative=False, allow_none=False):
+def law_parameter(module: str, name, value, *, positive=False, nonnegative=False, allow_none=False):
+    """A servo law's numeric parameter: a finite float (None when allowed), or ServoError
+    ``module: name: why`` (every law checks its parameters with this: a profile's YAML feeds them)."""
     if value is None and allow_none:
         return None
+    if isinstance(value, (bool, np.bool_)):
+        raise ServoError(f'{module}: {name}: {value!r} is not a number')
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise _fail(name, f'{value!r} is not a number') from None
-    if not np.isfinite(out):
-        raise _fail(name, f'must be finite, got {out!r}')
+        raise ServoError(f'{module}: {name}: {value!r} is not a number') from None
+    if not math.isfinite(out):
+        raise ServoError(f'{module}: {name}: must be finite, got {out!r}')
     if positive and out <= 0.0:
-        raise _fail(name, f'must be > 0, got {out!r}')
+        raise ServoError(f'{module}: {name}: must be > 0, got {out!r}')
     if nonnegative and out < 0.0:
-        raise _fail(name, f'must be >= 0, got {out!r}')
+        raise ServoError(f'{module}: {name}: must be >= 0, got {out!r}')
     return out
+
+
+def _number(name, value, **checks):
+    return law_parameter(__name__, name, value, **checks)
 
 
 def _n_axes(n_axes) -> int:

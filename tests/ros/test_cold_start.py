@@ -40,6 +40,8 @@ def test_graph_on_an_empty_numba_cache_completes_and_matches_hexa_sim(tmp_path, 
     cache = tmp_path / 'numba'
     cache.mkdir()
     monkeypatch.setenv('NUMBA_CACHE_DIR', str(cache))  # the nodes inherit the launcher's environment
+    # a first run solves its start pose (a user's msolve cache would answer it at once)
+    monkeypatch.setenv('HEXA_MSOLVE_CACHE', 'off')
 
     result = run_graph(short_config)
 

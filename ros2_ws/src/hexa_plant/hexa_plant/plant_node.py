@@ -309,6 +309,11 @@ class PlantNode(Node):
             and all(s.get_publisher_count() >= 1 for s in self._cmd_subs)
             and self._pub_js.get_subscription_count() >= self.p['expected_readers']
             and self._pub_pose.get_subscription_count() >= self.p['expected_observers']
+            # the observers (evaluator, recorder) read the set-point blocks too: block 0 goes out at
+            # tick 0 on a volatile stream, so a bag whose recorder had not subscribed yet missed it
+            and all(
+                self.count_subscribers(topics.axis_setpoint(i)) >= self.p['expected_observers'] for i in topics.AXES
+            )
         )
 
     def _start(self) -> None:

@@ -158,6 +158,7 @@ class Prepared:
     theoretical: TheoreticalPath
     follower: object  # the profile's set-point source (hexa_cnc.follower.PathFollower's interface)
     profile: ControllerProfile | None = None
+    command_interface: str = 'position'  # what the profile's law drives (the plant's drive); external: position
 
     @property
     def n_ticks(self) -> int:
@@ -223,9 +224,10 @@ def prepare(config: SimConfig) -> Prepared:
         accel_max_mm_s2=config.accel_max_mm_s2,
         resolution_mm=config.errors.setpoint_resolution_mm or None,
     )
-    if profile.setpoints != 'external':
-        servo_law(profile, **law_inputs(config, 6))  # a refused servo parameter stops the run here, not at tick 0
-    return Prepared(config, task, machine, table, theoretical, follower, profile)
+    interface = 'position'  # external set-points: the axes go where the outside CNC commands
+    if profile.setpoints != 'external':  # a refused servo parameter stops the run here, not at tick 0
+        interface = command_interface(servo_law(profile, **law_inputs(config, 6)))
+    return Prepared(config, task, machine, table, theoretical, follower, profile, interface)
 
 
 def _arcs(task: Task) -> list[tuple[float, float]]:
@@ -252,7 +254,6 @@ def make_servo(prep: Prepared, n_axes: int):
 def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
     c = prep.config
     start_p, start_R = seeds.start()
-    law = servo_law(prep.profile, **law_inputs(c, 1))  # what its commands drive
     return Plant(
         prep.machine,
         c.errors,
@@ -261,7 +262,7 @@ def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
         start_position_mm=start_p,
         start_R=start_R,
         initial_lengths_mm=prep.table.length_mm[0],
-        command_interface=command_interface(law),
+        command_interface=prep.command_interface,
         axis=c.axis,
         fkp=c.fkp,
     )

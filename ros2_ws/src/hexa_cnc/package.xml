@@ -4,21 +4,26 @@
   <name>hexa_cnc</name>
   <version>0.1.0</version>
   <description>CNC control: set-point interpolators, the path follower and the axis servos, and their nodes.</description>
-  <maintainer email="hexa@example.com">hexa developers</maintainer>
-  <license>Apache-2.0</license>
+  <maintainer email="maintainers@users.noreply.hexa.example">Hexa maintainers</maintainer>
+  <license file="LICENSE">Apache-2.0</license>
 
+  <!-- rosdep keys of every module the package imports (tests/test_packages.py checks them) -->
   <exec_depend>hexa_common</exec_depend>
   <exec_depend>hexa_ros</exec_depend>
   <exec_depend>hexa_plant</exec_depend>
   <exec_depend>hexa_cam</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,14 +9,17 @@ setup(
     package_data={'hexa_cnc': ['profiles/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'LICENSE']),
     ],
     install_requires=['setuptools'],
+    # colcon test runs pytest for a package whose test extra names it (setup.cfg [tool:pytest]: which tests)
+    extras_require={'test': ['pytest']},
     zip_safe=False,
-    maintainer='hexa developers',
-    maintainer_email='hexa@example.com',
+    maintainer='Hexa maintainers',
+    maintainer_email='maintainers@users.noreply.hexa.example',
     description='CNC control: set-point interpolators, the path follower and the axis servos, and their nodes.',
     license='Apache-2.0',
+    license_files=['LICENSE'],
     entry_points={
         'console_scripts': [
             'path_follower = hexa_cnc.path_follower_node:main',

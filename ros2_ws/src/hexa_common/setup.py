@@ -8,15 +8,18 @@ setup(
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'LICENSE']),
     ],
     install_requires=['setuptools'],
+    # colcon test runs pytest for a package whose test extra names it (setup.cfg [tool:pytest]: which tests)
+    extras_require={'test': ['pytest']},
     zip_safe=False,
-    maintainer='hexa developers',
-    maintainer_email='hexa@example.com',
+    maintainer='Hexa maintainers',
+    maintainer_email='maintainers@users.noreply.hexa.example',
     description=(
         'The pure base every hexa package may import: the error root, the YAML source with positions, the time grid.'
     ),
     license='Apache-2.0',
+    license_files=['LICENSE'],
     entry_points={'console_scripts': []},
 )

@@ -9,17 +9,20 @@ setup(
     package_data={'hexa_eval.calibration': ['campaigns/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'LICENSE']),
     ],
     install_requires=['setuptools'],
+    # colcon test runs pytest for a package whose test extra names it (setup.cfg [tool:pytest]: which tests)
+    extras_require={'test': ['pytest']},
     zip_safe=False,
-    maintainer='hexa developers',
-    maintainer_email='hexa@example.com',
+    maintainer='Hexa maintainers',
+    maintainer_email='maintainers@users.noreply.hexa.example',
     description=(
         'Measurement and experiments: surface-finish metrics, the in-process simulator, the node graph '
         'launcher, recorder and bag analysis, sweeps and reports, and the hexa command.'
     ),
     license='Apache-2.0',
+    license_files=['LICENSE'],
     entry_points={
         'console_scripts': [
             'evaluator = hexa_eval.nodes.evaluator_node:main',

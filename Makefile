@@ -39,8 +39,12 @@ $(VENV)/.kernels: $(VENV)/.stamp $(KERNELS)
 
 setup: $(VENV)/.stamp $(VENV)/.kernels
 
+# The launch file and parameter files hexa_eval installs in share/ (make docs writes them): a
+# node renamed in the plan is a new file colcon must install.
+SHARE_FILES := $(WS)/src/hexa_eval/launch/hexa.launch.yaml $(wildcard $(WS)/src/hexa_eval/config/*.yaml)
+
 # colcon layout (lib/<pkg>/<exe>, ament index) exactly as a ROS 2 user builds it.
-$(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES) $(EXAMPLE_FILES)
+$(WS)/install/.stamp: $(VENV)/.stamp $(PKG_FILES) $(EXAMPLE_FILES) $(SHARE_FILES)
 	cd $(WS) && ../$(VENV)/bin/colcon --log-base log build --symlink-install --base-paths src ../examples > /dev/null
 	touch $@
 
@@ -51,9 +55,11 @@ demo: build
 	source $(WS)/install/setup.bash && $(VENV)/bin/hexa demo
 
 # docs/topics.md's generated tables (QoS, streams, node parameters) from the code;
-# tests/hexa_eval/test_contract.py fails when they disagree.
+# tests/hexa_eval/test_contract.py fails when they disagree. The launch file and the nodes'
+# parameter files in share/hexa_eval from the node plan (tests/hexa_eval/test_launch_file.py).
 docs: setup
 	$(PY) -m hexa_eval.graph.contract docs/topics.md
+	$(PY) -m hexa_eval.graph.launch_file $(WS)/src/hexa_eval
 
 # ruff's rules and format are pyproject.toml's; CI runs this before the tests.
 LINT_PATHS := ros2_ws/src tests bench examples

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'hexa_eval'
@@ -10,6 +12,10 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'LICENSE']),
+        # ros2 launch hexa_eval hexa.launch.yaml, and its nodes' parameter files (generated from the
+        # node plan by `make docs`: hexa_eval.graph.launch_file)
+        ('share/' + package_name + '/launch', ['launch/hexa.launch.yaml']),
+        ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
     install_requires=['setuptools'],
     # colcon test runs pytest for a package whose test extra names it (setup.cfg [tool:pytest]: which tests)

@@ -1,0 +1,17 @@
+# Generated from hexa_eval.graph.plan by `make docs` (python -m hexa_eval.graph.launch_file ros2_ws/src/hexa_eval):
+# do not edit; tests/hexa_eval/test_launch_file.py fails when it differs from the plan.
+# hexa_cnc/servo as node servo_6
+/**:
+  ros__parameters:
+    T_p_s: 0.01
+    T_s_s: 0.001
+    axis: 6
+    contract_version: 1
+    controller: paper
+    kd: 0.0
+    kff: 1.0
+    ki_1_s2: 0.0
+    kp_1_s: 300.0
+    mode: lockstep
+    servo: ideal
+    use_sim_time: true

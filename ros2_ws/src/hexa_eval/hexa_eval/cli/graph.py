@@ -11,7 +11,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from hexa_eval.cli.options import add_sim_options, sim_config
+from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.cli.simulate import EXIT_ABORTED, print_result
 from hexa_eval.exceptions import UsageError
@@ -55,6 +55,8 @@ def cmd_run(args) -> int:
     replace = _replacements(args.replace)
     if args.bag is not None:
         check_bag(args.bag)
+    if args.keep is not None:
+        check_dir('--keep', args.keep)
     from hexa_eval.graph.launcher import run_graph
     from hexa_ros.runtime import StopFlag
 
@@ -71,6 +73,7 @@ def cmd_run(args) -> int:
                 progress=progress,
                 stop_flag=stop,
                 executor=args.executor,
+                keep_dir=args.keep,
             )
     finally:
         for s, handler in previous.items():
@@ -80,6 +83,8 @@ def cmd_run(args) -> int:
     print_timing(result, args)
     if args.bag and not args.json:
         print(f'bag: {args.bag}')
+    if args.keep and not args.json:
+        print(f'kept: {args.keep} (parameter files <node>.yaml, node logs logs/<node>.log)')
     return EXIT_ABORTED if result.aborted else 0
 
 
@@ -123,6 +128,12 @@ def register(subparsers) -> None:
     )
     p.add_argument('--composed', action='store_true', help='all nodes in one process on one executor')
     p.add_argument('--bag', metavar='DIR', help='record every topic into a new rosbag2 bag (MCAP) there')
+    p.add_argument(
+        '--keep',
+        metavar='DIR',
+        help='keep the generated parameter files (DIR/<node>.yaml) and node logs (DIR/logs/<node>.log) '
+        'there (created if missing; files of the same names are overwritten)',
+    )
     p.add_argument(
         '--replace',
         action='append',

@@ -87,6 +87,7 @@ def run_graph(
     on_started=None,
     executor: str | None = None,
     fkp_batch: str = 'block',
+    keep_dir=None,
 ):
     """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
@@ -95,7 +96,9 @@ def run_graph(
     evaluator's summary with tick times only (errors None, other per-tick arrays NaN).
     stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
     on_started({node: pid}) is called once every process has been started; executor
-    ('events' or 'single', see hexa_ros.runtime) is what every node spins on.
+    ('events' or 'single', see hexa_ros.runtime) is what every node spins on. keep_dir (an
+    existing directory): the generated parameter files <node>.yaml and the node logs logs/<node>.log
+    go there and stay (otherwise into a temporary directory, removed at the end).
     """
     from hexa_ros.runtime import executor_kind
 
@@ -110,7 +113,7 @@ def run_graph(
     bag = None if bag_dir is None else Path(bag_dir)
     if bag is not None and bag.exists():
         raise GraphError(f'{bag}: bag directory already exists')
-    work = Path(tempfile.mkdtemp(prefix='hexa-run-'))
+    work = Path(tempfile.mkdtemp(prefix='hexa-run-')) if keep_dir is None else Path(keep_dir)
     try:
         specs = node_plan(
             config,
@@ -131,7 +134,8 @@ def run_graph(
             )
         return _result(prep, bag, summary_doc, time.perf_counter() - wall0)
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if keep_dir is None:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):

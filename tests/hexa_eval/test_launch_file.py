@@ -55,6 +55,10 @@ def test_every_process_of_hexa_run_is_a_node_of_the_launch_file_with_its_paramet
         doc = yaml.safe_load((PACKAGE_DIR / 'config' / f'{spec.name}.yaml').read_text())
         # the ROS 2 parameters file format, for every node whatever its namespace; the values exactly the plan's
         assert doc == {'/**': {'ros__parameters': spec.params}}
+    from hexa_ros import topics
+
+    # hexa run's default namespace (hexa_ros.topics.DEFAULT_NAMESPACE once topics are relative)
+    assert launch_file.NAMESPACE == getattr(topics, 'DEFAULT_NAMESPACE', 'hexa') == 'hexa'
     args = {e['arg']['name']: e['arg'].get('default') for e in committed['launch'] if 'arg' in e}
     assert args == {'namespace': 'hexa', 'config_dir': '$(find-pkg-share hexa_eval)/config', 'log_level': 'info'}
     servo_3 = yaml.safe_load((PACKAGE_DIR / 'config' / 'servo_3.yaml').read_text())['/**']['ros__parameters']
@@ -84,18 +88,23 @@ def test_a_change_of_the_plan_is_a_difference_and_make_docs_rewrites_it(tmp_path
     assert launch_file.main([str(tmp_path)]) == 2  # not the package folder
 
 
-def test_a_remapping_the_launcher_passes_is_carried_into_the_launch_file(monkeypatch):
+def test_a_remapping_the_launcher_passes_is_carried_into_the_launch_file_in_its_namespace(monkeypatch):
     from hexa_eval.graph import plan
 
     original = plan.ros_args
 
-    def with_clock(spec, params_file, **kw):
-        return [*original(spec, params_file, **kw), '-r', '/clock:=clock']
+    def in_namespace(spec, params_file):  # a plan whose nodes carry their namespace, /clock moved into it
+        ns = spec.namespace
+        return [*original(spec, params_file), '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
 
-    monkeypatch.setattr(plan, 'ros_args', with_clock)
-    node = launch_file.launch_document([NodeSpec('plant', 'hexa_plant', 'plant', {'seed': 1})])['launch'][-1]['node']
-    assert node['remap'] == [{'from': '/clock', 'to': 'clock'}]
-    assert launch_file.schema_errors(launch_file.launch_document([])) == []
+    monkeypatch.setattr(plan, 'ros_args', in_namespace)
+    spec = NodeSpec('plant', 'hexa_plant', 'plant', {'seed': 1})
+    spec.namespace = '/hexa'
+    doc = launch_file.launch_document([spec])
+    node = doc['launch'][-1]['node']
+    assert node['remap'] == [{'from': '/clock', 'to': '/$(var namespace)/clock'}]
+    assert node['namespace'] == '$(var namespace)' and spec.namespace == '/hexa'
+    assert launch_file.schema_errors(doc) == []
 
 
 def test_the_launch_file_is_valid_yaml_launch_format(committed):

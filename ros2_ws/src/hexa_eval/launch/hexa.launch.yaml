@@ -4,7 +4,8 @@ launch:
 - arg:
     name: namespace
     default: hexa
-    description: 'the machine''s namespace: every node, and every hexa topic (relative), under it'
+    description: 'the machine''s namespace, without a leading slash (m2: /m2): every node, and every hexa
+      topic (relative), under it'
 - arg:
     name: config_dir
     default: $(find-pkg-share hexa_eval)/config

@@ -25,7 +25,7 @@ which adds ExecuteProcess's keys).
 
 from __future__ import annotations
 
-import inspect
+import copy
 import re
 import sys
 from pathlib import Path
@@ -35,7 +35,7 @@ import yaml
 PACKAGE = 'hexa_eval'
 LAUNCH_FILE = 'launch/hexa.launch.yaml'
 CONFIG_DIR = 'config'
-NAMESPACE = 'hexa'  # hexa run's default --namespace
+NAMESPACE = 'hexa'  # hexa run's default --namespace (relative: the launch makes it /hexa)
 
 HEADER = (
     '# Generated from hexa_eval.graph.plan by `make docs` (python -m hexa_eval.graph.launch_file '
@@ -46,7 +46,8 @@ ARGS = [
     {
         'name': 'namespace',
         'default': NAMESPACE,
-        'description': "the machine's namespace: every node, and every hexa topic (relative), under it",
+        'description': "the machine's namespace, without a leading slash (m2: /m2): every node, and every "
+        'hexa topic (relative), under it',
     },
     {
         'name': 'config_dir',
@@ -62,7 +63,11 @@ ARGS = [
 # defaults themselves (hexa_ros.env.apply_loopback_defaults).
 ENV = [{'name': 'HEXA_SCHED', 'value': 'batch'}]
 
-_NS_MARK = '@HEXA_NAMESPACE@'  # what the plan's ROS arguments name the namespace by, replaced by $(var namespace)
+_NS_MARK = 'HEXA_NAMESPACE_MARK'  # the namespace the plan's ROS arguments are made with, then $(var namespace)
+
+
+def _ns_var(text: str) -> str:
+    return text.replace(_NS_MARK, '$(var namespace)')
 
 
 def default_plan():
@@ -74,11 +79,14 @@ def default_plan():
 
 
 def _plan_ros_args(spec) -> list[str]:
-    """plan.ros_args for this node, the namespace (when it takes one) and the parameters file as marks."""
+    """plan.ros_args for this node, with marks for its parameters file and its namespace (a plan
+    whose nodes carry a namespace names it in the remappings: /clock into the namespace)."""
     from hexa_eval.graph.plan import ros_args
 
-    kwargs = {'namespace': _NS_MARK} if 'namespace' in inspect.signature(ros_args).parameters else {}
-    return ros_args(spec, Path('@PARAMS@'), **kwargs)
+    if hasattr(spec, 'namespace'):
+        spec = copy.copy(spec)
+        spec.namespace = '/' + _NS_MARK
+    return ros_args(spec, Path('@PARAMS@'))
 
 
 def _node_entity(spec) -> dict:
@@ -98,12 +106,12 @@ def _node_entity(spec) -> dict:
                 if dst != spec.name:
                     raise ValueError(f'{spec.name}: plan.ros_args names the node {dst!r}')
             elif src != '__ns':  # the namespace is the launch argument
-                remaps.append({'from': src, 'to': dst.replace(_NS_MARK, '$(var namespace)')})
+                remaps.append({'from': src, 'to': _ns_var(dst)})
             i += 2
         elif flag == '--params-file' and i + 1 < len(argv):
             i += 2
         else:
-            rest.append(flag.replace(_NS_MARK, '$(var namespace)'))
+            rest.append(_ns_var(flag))
             i += 1
     node = {
         'pkg': spec.package,

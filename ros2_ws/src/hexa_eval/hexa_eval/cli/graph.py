@@ -84,7 +84,8 @@ def cmd_run(args) -> int:
     if args.bag and not args.json:
         print(f'bag: {args.bag}')
     if args.keep and not args.json:
-        print(f'kept: {args.keep} (parameter files <node>.yaml, node logs logs/<node>.log)')
+        logs = '' if args.composed else ', node logs logs/<node>.log'  # composed: one process, this one
+        print(f'kept: {args.keep} (parameter files <node>.yaml{logs})')
     return EXIT_ABORTED if result.aborted else 0
 
 

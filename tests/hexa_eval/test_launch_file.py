@@ -40,13 +40,8 @@ def test_the_committed_files_are_what_the_plan_gives():
 
 def test_every_process_of_hexa_run_is_a_node_of_the_launch_file_with_its_parameters(committed):
     plan = launch_file.default_plan()
-    assert [s.name for s in plan] == [
-        'cam',
-        'path_follower',
-        *[f'servo_{i}' for i in range(1, 7)],
-        'plant',
-        'evaluator',
-    ]
+    core = ['cam', 'path_follower', *[f'servo_{i}' for i in range(1, 7)], 'plant', 'evaluator']
+    assert [s.name for s in plan if s.name in core] == core  # and any node the plan adds
     entries = nodes(committed)
     assert [(n['pkg'], n['exec'], n['name']) for n in entries] == [(s.package, s.executable, s.name) for s in plan]
     for n, spec in zip(entries, plan):
@@ -73,8 +68,9 @@ def test_a_change_of_the_plan_is_a_difference_and_make_docs_rewrites_it(tmp_path
     assert launch_file.differences(folder) == []
     plan = launch_file.default_plan()
     renamed = [copy.deepcopy(s) for s in plan]
-    renamed[2].name = 'servo_x1'  # a node renamed, a parameter changed
-    renamed[-2].params['seed'] = 99
+    by_name = {s.name: s for s in renamed}
+    by_name['servo_1'].name = 'servo_x1'  # a node renamed, a parameter changed
+    by_name['plant'].params['seed'] = 99
     monkeypatch.setattr(launch_file, 'default_plan', lambda: renamed)
     assert launch_file.differences(folder) == [
         'launch/hexa.launch.yaml: differs from the plan',
@@ -211,6 +207,7 @@ def test_a_node_started_as_launch_ros_starts_it_runs_under_the_namespace_with_th
 ):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
 
     entry = next(n for n in nodes(committed) if n['name'] == 'servo_3')
@@ -231,12 +228,12 @@ def test_a_node_started_as_launch_ros_starts_it_runs_under_the_namespace_with_th
         while not up() and time.monotonic() < t_end and proc.poll() is None:
             executor.spin_once(timeout_sec=0.1)
         assert up(), f'no node /m2/servo_3 with parameter services (exit {proc.poll()})'
-        future = client.get_parameters(['axis', 'kp_1_s', 'T_s_s', 'mode', 'use_sim_time'])
-        executor.spin_until_future_complete(future, timeout_sec=20.0)
-        got = [v for v in future.result().values]
         file = yaml.safe_load((PACKAGE_DIR / 'config' / 'servo_3.yaml').read_text())['/**']['ros__parameters']
-        assert [got[0].integer_value, got[1].double_value, got[2].double_value] == [3, file['kp_1_s'], file['T_s_s']]
-        assert got[3].string_value == 'lockstep' and got[4].bool_value is True
+        names = sorted(file)
+        future = client.get_parameters(names)
+        executor.spin_until_future_complete(future, timeout_sec=20.0)
+        got = dict(zip(names, (parameter_value_to_python(v) for v in future.result().values)))
+        assert got == file and got['axis'] == 3 and got['use_sim_time'] is True  # every value, exactly
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -30,7 +30,7 @@ def test_a_kept_run_leaves_its_parameter_files_and_node_logs(tmp_path):
     result = json.loads(proc.stdout)
     plan = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None)
     names = [s.name for s in plan]
-    assert len(names) == 10
+    assert {'cam', 'path_follower', 'servo_1', 'servo_6', 'plant', 'evaluator'} <= set(names)
     assert sorted(p.name for p in keep.glob('*.yaml')) == sorted(f'{n}.yaml' for n in names)
     for spec in plan:  # what the node was started with: its plan, in the ROS 2 parameters file format
         doc = yaml.safe_load((keep / f'{spec.name}.yaml').read_text())

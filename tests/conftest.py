@@ -1,4 +1,5 @@
 import os
+from pathlib import Path
 
 import pytest
 
@@ -22,6 +23,10 @@ def ros_context():
 
 
 def pytest_configure(config):
+    # Tests name some files relative to the repository root, where `make test` runs them; colcon
+    # test runs each package's tests from its package folder (its setup.cfg [tool:pytest]). The
+    # paths to collect are resolved already (against the invocation folder).
+    os.chdir(Path(__file__).resolve().parents[1])
     config.addinivalue_line(
         'markers', 'requires_linuxcnc: needs LinuxCNC 2.9 (Debian linuxcnc-uspace): its interpreter module'
     )

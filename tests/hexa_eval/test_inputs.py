@@ -118,8 +118,12 @@ def assert_clean(capsys, argv) -> tuple[int, str]:
 
 
 @pytest.fixture
-def no_work(monkeypatch):
-    """Every slow command stops where its work starts (after the run's own prepare)."""
+def no_work(monkeypatch, tmp_path):
+    """Every slow command stops where its work starts (after the run's own prepare).
+
+    In a scratch directory: a relative --out that passes its check is created, and must not
+    land in the caller's working directory (it left '0', 'nan', 'abc'... in the repository)."""
+    monkeypatch.chdir(tmp_path)
 
     def run(config, *a, **k):
         prepare(config)

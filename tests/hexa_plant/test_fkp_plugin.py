@@ -137,7 +137,7 @@ def test_the_builtin_names_and_the_factory(machine):
     [
         ('trackin', r"^fkp: solver: unknown solver 'trackin' \(known: 'exact', 'newton', 'tracking', or "),
         ('', r'^fkp: solver: .* is not a solver name'),
-        ('no_such_module_xyz:Solver', r"^fkp: solver: cannot import 'no_such_module_xyz'"),
+        ('no_such_module_xyz:Solver', r"^fkp: solver: 'no_such_module_xyz:Solver': cannot import 'no_such_module_xyz'"),
         (f'{__name__}:Missing', r"has no 'Missing'$"),
         (f'{__name__}:T_S', r'has no solve\(machine, lengths_mm, previous\) method$'),
         (f'{__name__}:Pose', r'cannot be made with no options'),

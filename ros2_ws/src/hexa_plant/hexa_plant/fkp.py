@@ -18,13 +18,13 @@ Poses are the tool point C (mm, base frame) and R (platform frame -> base frame)
 
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from hexa_common.plugins import PluginError, load_plugin
 from hexa_plant.exceptions import FkpError
 from hexa_plant.fkp_exact import EXACT_TIMEOUT_S, poses_from_three_points, solve_three_points
 
@@ -394,19 +394,13 @@ def make_fkp_solver(name_or_path: str, **options) -> FkpSolver:
     if not isinstance(name_or_path, str) or not name_or_path.strip():
         raise FkpError(f"fkp: solver: {name_or_path!r} is not a solver name or 'module.path:ClassName'")
     name = name_or_path.strip()
-    path = _BUILTIN.get(name, name)
-    known = ', '.join(repr(k) for k in known_solvers())
-    if ':' not in path:
+    if ':' not in name and name not in _BUILTIN:
+        known = ', '.join(repr(k) for k in known_solvers())
         raise FkpError(f"fkp: solver: unknown solver {name!r} (known: {known}, or 'module.path:ClassName')")
-    module_name, _, attr = path.partition(':')
     try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise FkpError(f'fkp: solver: cannot import {module_name!r} for {name!r}: {exc}') from None
-    try:
-        factory = getattr(module, attr)
-    except AttributeError:
-        raise FkpError(f'fkp: solver: module {module_name!r} has no {attr!r}') from None
+        factory = load_plugin('fkp: solver', name, _BUILTIN)
+    except PluginError as exc:  # the one plug-in loader; the plant's callers catch FkpError
+        raise FkpError(str(exc)) from None
     if not callable(factory) and options:
         raise FkpError(f'fkp: solver: {name!r} is an object, not a class or factory: it takes no options')
     try:

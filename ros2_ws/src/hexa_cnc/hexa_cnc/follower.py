@@ -67,6 +67,24 @@ def samples_per_interval(T_p_s, T_s_s) -> int:
         raise FollowerError(f'{__name__}: {exc}') from None
 
 
+def table_time_problem(t_s: np.ndarray, T_p_s: float, T_s_s: float) -> str | None:
+    """Why a set-point table's times are not k*T_p from 0 (to TABLE_TIME_TOL_REL*T_p), or None.
+
+    Every joint set-point source (the paper's follower, the JTC sampler) reads the CAM's table
+    on this grid."""
+    K = t_s.shape[0]
+    if K < 2:
+        return f'need at least 2 set-points, got {K}'
+    expected = tick_time_s(np.arange(K), 0, T_p_s, T_s_s)
+    worst = int(np.argmax(np.abs(t_s - expected)))
+    if abs(t_s[worst] - expected[worst]) > TABLE_TIME_TOL_REL * T_p_s:
+        return (
+            f't[{worst}]={t_s[worst]!r} s is not {worst}*T_p={expected[worst]!r} s: '
+            f'the table must start at 0 and be sampled every T_p={T_p_s!r} s'
+        )
+    return None
+
+
 class PathFollower:
     """Interpolating path follower over a uniform set-point table.
 
@@ -113,18 +131,10 @@ class PathFollower:
         self.resolution_mm = None if resolution_mm is None else _positive('resolution_mm', resolution_mm, 'mm')
 
         t = self._table_array('table_t_s', table_t_s, 1)
+        problem = table_time_problem(t, self.T_p_s, self.T_s_s)
+        if problem:
+            raise _fail('table_t_s', problem)
         K = t.shape[0]
-        if K < 2:
-            raise _fail('table_t_s', f'need at least 2 set-points, got {K}')
-        expected = tick_time_s(np.arange(K), 0, self.T_p_s, self.T_s_s)
-        worst = int(np.argmax(np.abs(t - expected)))
-        if abs(t[worst] - expected[worst]) > TABLE_TIME_TOL_REL * self.T_p_s:
-            raise _fail(
-                'table_t_s',
-                f't[{worst}]={t[worst]!r} s is not {worst}*T_p='
-                f'{expected[worst]!r} s: the table must start at 0 and '
-                f'be sampled every T_p={self.T_p_s!r} s',
-            )
         self.table_t_s = t
         self.length_mm = self._table_array('length_mm', length_mm, 2, K)
         n_axes = self.length_mm.shape[1]

@@ -50,7 +50,7 @@ import numpy as np
 
 from hexa_cnc.digitization import quantize
 from hexa_cnc.exceptions import ControllerAbort, FollowerError, ServoError
-from hexa_cnc.follower import TABLE_TIME_TOL_REL, samples_per_interval
+from hexa_cnc.follower import samples_per_interval, table_time_problem
 from hexa_cnc.servo import ServoCommand, _ServoBase, law_parameter
 from hexa_common.timegrid import NS_PER_S, seconds_to_ns, tick_time_s
 
@@ -184,13 +184,10 @@ class JtcSampler:
         self.T_p_s, self.T_s_s = float(T_p_s), float(T_s_s)
         t, pos, vel, acc = _table_fields(table)
         t = self._array('table_t_s', t, 1)
+        problem = table_time_problem(t, self.T_p_s, self.T_s_s)
+        if problem:
+            raise _ffail('table_t_s', problem)
         K = t.shape[0]
-        if K < 2:
-            raise _ffail('table_t_s', f'need at least 2 points, got {K}')
-        expected = tick_time_s(np.arange(K), 0, self.T_p_s, self.T_s_s)
-        worst = int(np.argmax(np.abs(t - expected)))
-        if abs(t[worst] - expected[worst]) > TABLE_TIME_TOL_REL * self.T_p_s:
-            raise _ffail('table_t_s', f't[{worst}]={t[worst]!r} s is not {worst}*T_p={expected[worst]!r} s')
         self.length_mm = self._array('length_mm', pos, 2, K)
         n = self.length_mm.shape[1]
         self.velocity_mm_s = None if vel is None else self._array('velocity_mm_s', vel, 2, K, n)

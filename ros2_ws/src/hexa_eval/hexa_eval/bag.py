@@ -45,9 +45,13 @@ class BagWriter:
         self.counts: dict[str, int] = defaultdict(int)
         self.closed = False
 
-    def add_topic(self, topic: str, msgtype: str) -> None:
+    def add_topic(self, topic: str, msgtype: str, offered_qos=()) -> None:
+        """A new topic with its publishers' offered QoS (rosbags Qos profiles, what metadata.yaml
+        and the MCAP channel record: hexa_eval.nodes.recording)."""
         if topic not in self._connections:
-            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self._store)
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=self._store, offered_qos_profiles=list(offered_qos)
+            )
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))

@@ -343,6 +343,7 @@ def node_plan(
                 'recorder',
                 {
                     'bag_dir': str(bag_dir),
+                    'mode': mode,  # log times: sim time in lock-step, reception time in realtime
                     # linuxcnc-real: no follower, so no set-point block streams
                     # no servos with a real LinuxCNC: no set-point readers, no abort writer
                     'required': [

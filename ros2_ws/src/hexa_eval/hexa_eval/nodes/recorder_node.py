@@ -2,9 +2,12 @@
 
 Topics are discovered as they appear; each is read raw (the serialized bytes are written
 as delivered) with reliable keep-all QoS and the durability its publishers offer, so
-transient_local streams arrive complete even when the recorder matched late. Samples are
-taken in batches every TAKE_PERIOD_S (hexa_ros.batch), written in the order they were
-received, stamped with their reception time. The bag is closed when the run's summary has
+transient_local streams arrive complete even when the recorder matched late. Each topic's
+offered QoS goes into the bag as rosbag2 records it, and each message gets a log time in sim
+time (mode lockstep) or its reception time (realtime): hexa_eval.nodes.recording. Samples are
+taken in batches every TAKE_PERIOD_S (hexa_ros.batch) and written in the order they were
+received (a message that would go back in time on its topic: when the bag closes, with the
+streams derived at close: Recorder.close_writers). The bag is closed when the run's summary has
 been recorded, every required topic has been subscribed (a publisher this process has not
 discovered yet is not missed: its transient_local history arrives when it is), and the
 subscriptions have been quiet for QUIET_SCANS scan periods; or on SIGINT/SIGTERM after
@@ -21,7 +24,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from hexa_eval.bag import BagWriter
+from hexa_eval.bag import BagWriter, typestore
+from hexa_eval.nodes.recording import Timeline, contract_qos_names, is_stamped, offered_qos
 from hexa_ros import qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
 from hexa_ros.params import ParamSpec, declare_all
@@ -39,6 +43,13 @@ PARAMS = [
     ParamSpec('prefixes', ['/hexa/', '/clock'], 'record topics whose names start with one of these'),
     ParamSpec(
         'required', [topics.SUMMARY], 'topics the bag must hold before it closes (hexa run: every stream of the run)'
+    ),
+    ParamSpec(
+        'mode',
+        'lockstep',
+        "timing mode: the log times are sim time (lockstep: a message's header stamp, /clock's time, "
+        'else the latest stamp received) or reception time (realtime)',
+        choices=('lockstep', 'realtime'),
     ),
 ]
 
@@ -66,6 +77,12 @@ class Recorder(Node):
         self.prefixes = tuple(p['prefixes'])
         self.required = frozenset(t for t in p['required'] if t)
         self.writer = BagWriter(p['bag_dir'])
+        self.timeline = Timeline(sim_time=p['mode'] == 'lockstep')
+        self._store = typestore()
+        self._contract_qos = contract_qos_names(self.resolve_topic_name)
+        #: Called with the BagWriter just before it closes, after every recorded message: streams
+        #: derived from the recorded ones add their connections and messages here.
+        self.close_writers = []
         self._in = BatchReader(self)
         self._received = 0
         self._seen_at_scan = 0
@@ -93,7 +110,13 @@ class Recorder(Node):
             infos = self.get_publishers_info_by_topic(name)
             if not infos:
                 continue
-            self.writer.add_topic(name, types[0])
+            contract = self._contract_qos.get(name)
+            self.writer.add_topic(
+                name,
+                types[0],
+                offered_qos([i.qos_profile for i in infos], getattr(qos, contract) if contract else None),
+            )
+            self.timeline.add_topic(name, is_stamped(self._store, types[0]))
             self._in.subscribe(_type_of(types[0]), name, observer_qos(infos))
             added = True
         # a new subscription is not quiet: its transient_local history is still on its way
@@ -104,22 +127,30 @@ class Recorder(Node):
             self.close()
 
     def _take(self) -> int:
-        """Write every waiting sample, in the order received; how many."""
+        """Write every waiting sample, in the order received, at its log time; how many."""
         if self.closed:
             return 0
         batch = []
         self._in.take_all(lambda topic, data, received_ns: batch.append((received_ns, topic, data)))
         batch.sort(key=lambda sample: sample[0])
+        timeline = self.timeline
         for received_ns, topic, data in batch:
-            self.writer.write(topic, received_ns, data)
+            log_ns = timeline.log_time(topic, data, received_ns)
+            if timeline.admit(topic, log_ns, data):
+                self.writer.write(topic, log_ns, data)
             if topic == topics.SUMMARY:
                 self._summary_seen = True
         self._received += len(batch)
         return len(batch)
 
     def close(self) -> None:
+        """Write what is left (the held messages, then the derived streams) and close the bag."""
         if self.closed:
             return
+        for topic, log_ns, data in self.timeline.release():
+            self.writer.write(topic, log_ns, data)
+        for write in self.close_writers:
+            write(self.writer)
         self.writer.close()
         doc = {'state': 'closed', 'path': str(self.writer.path), 'counts': dict(self.writer.counts)}
         self._status_pub.publish(String(data=json.dumps(doc)))

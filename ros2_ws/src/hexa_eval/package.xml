@@ -28,6 +28,7 @@
   <exec_depend>python3-mcap</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>  <!-- PyPI mcap-ros2-support, pinned in requirements.txt: the bag tests' independent ROS 2 decoder (rosdep key in the -pip convention, not checked against rosdistro here) -->
 
   <export>
     <build_type>ament_python</build_type>

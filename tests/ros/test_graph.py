@@ -277,9 +277,19 @@ def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
     assert len(poses) == counts['/hexa/tool_pose'] >= 20 and np.all(np.diff(poses) == 1_000_000)
 
 
-def test_realtime_mode_counts_missed_cycles(tmp_path, short):
-    slow = short.replace(feed_m_min=1.0, T_p_s=0.040, T_s_s=0.020)  # 62 ticks of 20 ms
-    result = run_graph(slow, mode='realtime', composed=True, bag_dir=tmp_path / 'bag')
+@pytest.fixture(scope='module')
+def realtime_run(tmp_path_factory, short):
+    """A composed realtime run of the short line at T_p 40 ms, T_s 20 ms (62 ticks) with its bag,
+    and the wall-clock interval (ns) it ran in."""
+    slow = short.replace(feed_m_min=1.0, T_p_s=0.040, T_s_s=0.020)
+    bag = tmp_path_factory.mktemp('realtime') / 'bag'
+    wall0 = time.time_ns()
+    result = run_graph(slow, mode='realtime', composed=True, bag_dir=bag)
+    return result, bag, slow, (wall0, time.time_ns())
+
+
+def test_realtime_mode_counts_missed_cycles(realtime_run):
+    result, bag, slow, _ = realtime_run
     d = result.to_dict()
     n = result.ticks_planned
     from hexa_eval.runner import prepare
@@ -290,11 +300,151 @@ def test_realtime_mode_counts_missed_cycles(tmp_path, short):
     assert d['missed_cycle_share'] == d['missed_cycles'] / (6 * n)
     assert d['missed_cycle_share'] < 0.25  # 20 ms cycles: the graph keeps up
     assert d['n_ticks'] == len(result.ticks.t_s) == n - d['plant_skipped']
-    t0 = int(json.loads(list(read_messages(tmp_path / 'bag', {'/hexa/status'}))[-1][2].data)['t0_ns'])
+    t0 = int(json.loads(list(read_messages(bag, {'/hexa/status'}))[-1][2].data)['t0_ns'])
     assert abs(t0 - time.time_ns()) < 60e9  # realtime stamps are wall times
-    again = analyze_bag(tmp_path / 'bag')
+    again = analyze_bag(bag)
     assert again.summary.to_dict() == result.summary.to_dict()
     assert again.to_dict()['missed_cycles'] == d['missed_cycles']
+
+
+INFINITE = {'sec': 9223372036, 'nsec': 854775807}  # RMW_DURATION_INFINITE, as rosbag2 writes it
+
+
+def read_independently(bag):
+    """A bag as two readers that share no code with hexa see it: per topic the (log time, decoded
+    message) pairs of the mcap library's ROS 2 decoder and of rosbags' AnyReader (log-time order),
+    the log times in file order, the counts of metadata.yaml and of the MCAP summary, and the offered
+    QoS of metadata.yaml and of the MCAP channels."""
+    import yaml
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    seen = {'meta': meta, 'mcap': {}, 'rosbags': {}, 'in_file': {}, 'summary_counts': {}, 'channel_qos': {}}
+    seen['counts'] = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    seen['qos'] = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles'] for t in meta['topics_with_message_count']}
+    (mcap_file,) = bag.glob('*.mcap')
+    with open(mcap_file, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        for cid, channel in summary.channels.items():
+            seen['channel_qos'][channel.topic] = yaml.safe_load(channel.metadata['offered_qos_profiles']) or []
+            seen['summary_counts'][channel.topic] = summary.statistics.channel_message_counts.get(cid, 0)
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            seen['mcap'].setdefault(channel.topic, []).append((message.log_time, decoded))
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            seen['in_file'].setdefault(channel.topic, []).append(message.log_time)
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_KILTED)) as reader:
+        for conn, t, raw in reader.messages():
+            seen['rosbags'].setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+    return seen
+
+
+def stamp_of(msg):
+    """The header stamp (or /clock's time) of a decoded message in ns; None without one."""
+    stamp = getattr(getattr(msg, 'header', None), 'stamp', None) or getattr(msg, 'clock', None)
+    return None if stamp is None else stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def contract_qos(topic, mode, config):
+    """The profile the contract gives the publishers of topic in mode, as rosbag2 writes it (the
+    middleware's defaults resolved: zero durations are infinite, liveliness automatic); None for a
+    topic the contract does not list."""
+    from hexa_ros import qos
+    from hexa_ros import topics as names
+    from hexa_ros.contract import STREAMS, axis_topic
+
+    rows = [s for s in STREAMS if topic in {axis_topic(s, i) for i in names.AXES}]
+    if not rows:
+        return None
+    (row,) = rows
+    profile = getattr(qos, row.qos)
+    if row.qos == 'CONTROL' and mode == 'realtime':
+        profile = qos.control(mode, config.T_p_s if row.rate == 'per T_p' else config.T_s_s, writer=True)
+
+    def duration(d):
+        ns = d.nanoseconds
+        return INFINITE if ns == 0 else {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+    return {
+        'history': profile.history.name.lower(),
+        'depth': profile.depth,
+        'reliability': profile.reliability.name.lower(),
+        'durability': profile.durability.name.lower(),
+        'deadline': duration(profile.deadline),
+        'lifespan': duration(profile.lifespan),
+        'liveliness': 'automatic',
+        'liveliness_lease_duration': duration(profile.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': False,
+    }
+
+
+def assert_reads_like_a_rosbag2_bag(seen, mode, config):
+    """Every message decodes in both readers, the counts agree everywhere, each topic's log times are
+    non-decreasing (in the file too), every stream of the contract offers the contract's QoS."""
+    from rosbags.interfaces import QosDurability
+
+    assert seen['counts'] == seen['summary_counts'] and sum(seen['counts'].values()) == seen['meta']['message_count']
+    for topic, n in seen['counts'].items():
+        by_mcap, by_rosbags = seen['mcap'].get(topic, []), seen['rosbags'].get(topic, [])
+        assert len(by_mcap) == len(by_rosbags) == len(seen['in_file'].get(topic, [])) == n, topic
+        assert [t for t, _ in by_mcap] == [t for t, _ in by_rosbags] == sorted(t for t, _ in by_mcap), topic
+        assert seen['in_file'].get(topic, []) == sorted(seen['in_file'].get(topic, [])), topic
+        assert [stamp_of(m) for _, m in by_mcap] == [stamp_of(m) for _, m in by_rosbags], topic
+    checked = 0
+    for topic, profiles in seen['qos'].items():
+        assert profiles == seen['channel_qos'][topic], topic  # metadata.yaml and the MCAP channel agree
+        want = contract_qos(topic, mode, config)
+        if want is None:  # no contract row: not hexa's stream
+            continue
+        assert profiles and all(p == want for p in profiles), (topic, profiles, want)
+        checked += 1
+    assert checked >= 20, checked  # the tables, the status, every axis' streams, the plant's
+    table = seen['qos']['/hexa/task'][0]
+    assert (table['durability'], table['reliability'], table['history'], table['depth']) == (
+        'transient_local',
+        'reliable',
+        'keep_last',
+        1,
+    )  # what `ros2 bag play` republishes the task with: late readers still get it
+
+
+def test_the_lockstep_bag_reads_in_mcap_and_rosbags_logged_in_sim_time_with_the_contracts_qos(process_run, short):
+    result, bag, *_ = process_run
+    seen = read_independently(bag)
+    assert_reads_like_a_rosbag2_bag(seen, 'lockstep', short)
+    status = json.loads(seen['mcap']['/hexa/status'][-1][1].data)
+    t0, T_s, n = int(status['t0_ns']), int(status['T_s_ns']), result.summary.n_ticks
+    end_ns = t0 + n * T_s  # the last /clock: tick n
+    for topic, pairs in seen['mcap'].items():
+        for t, msg in pairs:
+            stamp = stamp_of(msg)
+            if stamp is not None:
+                assert t == stamp, topic  # a stamped message is logged at its stamp
+            else:
+                assert 0 <= t <= end_ns, topic  # a JSON string: the latest stamp received before it
+    assert [t for t, _ in seen['mcap']['/hexa/tool_pose']] == [t0 + k * T_s for k in range(n)]
+    assert [t for t, _ in seen['mcap']['/clock']][-1] == end_ns
+    assert seen['mcap']['/hexa/summary'][0][0] >= t0  # received once the run had ticked
+    # the bag spans sim time: 0 (the tables' stamps) .. tick n, not the wall-clock seconds it took
+    assert seen['meta']['starting_time']['nanoseconds_since_epoch'] == 0
+    assert seen['meta']['duration']['nanoseconds'] == end_ns
+
+
+def test_the_realtime_bag_reads_in_mcap_and_rosbags_logged_at_reception_with_the_contracts_qos(realtime_run):
+    result, bag, slow, (wall0, wall1) = realtime_run
+    seen = read_independently(bag)
+    assert_reads_like_a_rosbag2_bag(seen, 'realtime', slow)
+    assert '/clock' not in seen['counts']
+    for topic, pairs in seen['mcap'].items():
+        assert all(wall0 <= t <= wall1 for t, _ in pairs), topic  # reception times: the run's wall clock
+    # a pose is received after the plant stepped its tick (its stamp, a wall time here)
+    lags_ns = [t - stamp_of(m) for t, m in seen['mcap']['/hexa/tool_pose']]
+    assert len(lags_ns) == result.summary.n_ticks and 0 < min(lags_ns) and max(lags_ns) < 10e9
+    control = seen['qos']['/hexa/axis_1/command'][0]
+    assert control['deadline'] == {'sec': 0, 'nsec': 30_000_000}  # T_s 20 ms and half of it: the realtime contract
 
 
 def test_an_overloaded_realtime_graph_loses_no_sample(tmp_path):

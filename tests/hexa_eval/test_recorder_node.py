@@ -129,4 +129,6 @@ def test_log_times_are_the_stamps_in_lockstep_and_reception_times_in_realtime(ro
     assert len(real) == 5 and all(wall0 <= t <= wall1 for _, t, _ in real)
     assert [topic for topic, _, _ in real] == [topics.TOOL_POSE] * 3 + [topics.STATUS, topics.SUMMARY]
     for mode in recorders:
-        assert offered(tmp_path / mode, topics.TOOL_POSE) == [profile('keep_last', qos.CONTROL_DEPTH, 'transient_local')]
+        assert offered(tmp_path / mode, topics.TOOL_POSE) == [
+            profile('keep_last', qos.CONTROL_DEPTH, 'transient_local')
+        ]

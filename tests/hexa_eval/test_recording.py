@@ -100,7 +100,9 @@ def test_the_contract_names_every_recorded_stream_with_its_profile():
     names = contract_qos_names(lambda name: name)
     assert names['/hexa/task'] == names['/hexa/setpoints'] == names['/hexa/config'] == 'TABLE'
     assert names['/hexa/axis_1/setpoint'] == names['/hexa/axis_6/command'] == names['/hexa/tool_pose'] == 'CONTROL'
-    assert names['/clock'] == 'CLOCK' and names['/hexa/status'] == 'STATUS' and names['/hexa/diagnostics'] == 'DIAGNOSTICS'
+    assert (
+        names['/clock'] == 'CLOCK' and names['/hexa/status'] == 'STATUS' and names['/hexa/diagnostics'] == 'DIAGNOSTICS'
+    )
     # the recorder resolves the contract's names as it sees them (namespace, remapping)
     moved = contract_qos_names(lambda name: '/m2' + name)
     assert moved['/m2/hexa/task'] == 'TABLE' and '/hexa/task' not in moved
@@ -238,5 +240,9 @@ def test_timestamps_never_go_below_zero(sim_time):
     line.add_topic('/clock', True)
     # a clock at -1 s (sec -1): an MCAP log time is unsigned
     Time = STORE.types['builtin_interfaces/msg/Time']
-    raw = bytes(STORE.serialize_cdr(STORE.types['rosgraph_msgs/msg/Clock'](clock=Time(sec=-1, nanosec=0)), 'rosgraph_msgs/msg/Clock'))
+    raw = bytes(
+        STORE.serialize_cdr(
+            STORE.types['rosgraph_msgs/msg/Clock'](clock=Time(sec=-1, nanosec=0)), 'rosgraph_msgs/msg/Clock'
+        )
+    )
     assert line.log_time('/clock', raw, 7) == (0 if sim_time else 7)

@@ -324,7 +324,10 @@ def read_independently(bag):
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     seen = {'meta': meta, 'mcap': {}, 'rosbags': {}, 'in_file': {}, 'summary_counts': {}, 'channel_qos': {}}
     seen['counts'] = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
-    seen['qos'] = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles'] for t in meta['topics_with_message_count']}
+    seen['qos'] = {
+        t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+        for t in meta['topics_with_message_count']
+    }
     (mcap_file,) = bag.glob('*.mcap')
     with open(mcap_file, 'rb') as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -384,8 +387,6 @@ def contract_qos(topic, mode, config):
 def assert_reads_like_a_rosbag2_bag(seen, mode, config):
     """Every message decodes in both readers, the counts agree everywhere, each topic's log times are
     non-decreasing (in the file too), every stream of the contract offers the contract's QoS."""
-    from rosbags.interfaces import QosDurability
-
     assert seen['counts'] == seen['summary_counts'] and sum(seen['counts'].values()) == seen['meta']['message_count']
     for topic, n in seen['counts'].items():
         by_mcap, by_rosbags = seen['mcap'].get(topic, []), seen['rosbags'].get(topic, [])

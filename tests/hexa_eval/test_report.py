@@ -9,7 +9,22 @@ import pytest
 
 from hexa_eval.exceptions import ReportError
 from hexa_eval.metrics import Summary, summarize, tick_errors
-from hexa_eval.report import HEADERS, aggregate, median_table, row_cells, table_rows, to_json, to_markdown
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hexa_eval.report import (
+    HEADERS,
+    aggregate,
+    format_number,
+    format_um,
+    markdown_table,
+    median_table,
+    render_table,
+    row_cells,
+    table_rows,
+    to_json,
+    to_markdown,
+)
 
 BASE = dict(
     eps_max_um=12.3456,
@@ -51,10 +66,65 @@ def data_lines(text):
 
 
 def test_row_cells_are_formatted_like_the_paper():
-    assert row_cells(*RESULTS[0]) == ['1', '10', '30', '12.346', '0.123', '3.200', '-4.568', '7.000', '0.000']
+    assert row_cells(*RESULTS[0]) == ['1', '10', '30', '12.346', '0.123', '3.200', '-4.568', '7.000', '4.00e-4']
     assert row_cells(*RESULTS[1])[:4] == ['2+1', '5', '45', '1.234']
     assert row_cells(*RESULTS[1])[7] == 'n/a'
     assert row_cells(*RESULTS[2])[:4] == ['5', '20', '60', '1.235']
+    assert row_cells(*RESULTS[2])[6] == '0'  # ε_z min -0.0: never a negative zero
+
+
+def stated_half_unit(text: str) -> float:
+    """Half a unit of the last digit the text states: 12.346 -> 5e-4, 1.23e-5 -> 5e-8, 0 -> 0.5."""
+    mantissa, _, exp = text.partition('e')
+    decimals = len(mantissa.partition('.')[2])
+    return 0.5 * 10.0 ** (int(exp or 0) - decimals)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e300, max_value=1e300))
+def test_a_printed_number_parses_back_within_its_stated_digits(x):
+    text = format_number(x)
+    back = float(text)
+    assert abs(back - x) <= stated_half_unit(text) * (1 + 1e-9) + abs(x) * 1e-15
+    assert not (back == 0.0 and text.startswith('-'))  # never a negative zero
+    assert back == 0.0 or (back < 0) == (x < 0)
+    if x != 0.0:
+        assert back != 0.0  # a value is never printed as 0 (0.000 for 1e-5 µm)
+        digits = text.partition('e')[0].lstrip('-').replace('.', '').lstrip('0')
+        assert len(digits) >= 3  # at least 3 significant digits shown
+
+
+@pytest.mark.parametrize(
+    'x, text',
+    [
+        (1.2e-5, '1.20e-5'),
+        (-1.234e-5, '-1.23e-5'),
+        (-0.0, '0'),
+        (0.0, '0'),
+        (12.3456, '12.346'),
+        (0.1234, '0.123'),
+        (0.01234, '0.0123'),
+        (0.0012345, '0.00123'),
+        (0.0009996, '1.00e-3'),
+        (3.2, '3.200'),
+        (1234.5678, '1234.568'),
+        (2.5e7, '2.50e7'),
+        (math.nan, 'n/a'),
+        (None, 'n/a'),
+    ],
+)
+def test_digits_follow_the_value(x, text):
+    assert format_number(x) == text == format_um(x)
+
+
+def test_every_table_is_drawn_by_rich_with_no_hand_drawn_dashes():
+    text = render_table(['path', 'order', 'finish (µm)'], [['line', '3', format_um(1.2e-5)]], title='t [x]', left=2)
+    lines = text.splitlines()
+    assert lines[0].strip() == 't [x]'  # brackets are data, not markup
+    assert not any(set(ln.strip()) == {'-'} or '--' in ln for ln in lines)
+    assert lines[-1].split() == ['line', '3', '1.20e-5']
+    md = markdown_table(['a', 'b|c'], [['x|y', '1']]).splitlines()
+    assert md[0] == '| a | b\\|c |' and md[1] == '|:---|---:|' and md[2] == '| x\\|y | 1 |'
 
 
 def test_text_table_has_one_row_per_run_with_the_cells_in_order():
@@ -78,7 +148,7 @@ def test_markdown_shape():
         assert ln.count('|') == 10  # 9 columns
     assert md[0] == '| ' + ' | '.join(HEADERS) + ' |'
     assert md[1] == '|:---|' + '---:|' * 8
-    assert md[2] == '| 1 | 10 | 30 | 12.346 | 0.123 | 3.200 | -4.568 | 7.000 | 0.000 |'
+    assert md[2] == '| 1 | 10 | 30 | 12.346 | 0.123 | 3.200 | -4.568 | 7.000 | 4.00e-4 |'
 
 
 def test_json_is_strict_and_round_trips():
@@ -103,7 +173,7 @@ def test_table_from_a_real_summary():
     legs = np.full((n, 6), 1000.0)
     e = tick_errors(t, p_sim, ax, p_th, np.tile([500.0, 0, 0], (n, 1)), ax, legs, legs, polyline=p_th)
     cells = row_cells({'order': 3, 'T_p_s': 0.01, 'feed_m_min': 30}, summarize(e))
-    assert cells == ['3', '10', '30', '3.000', '0.000', '3.000', '-2.000', '3.000', '0.000']
+    assert cells == ['3', '10', '30', '3.000', '0', '3.000', '-2.000', '3.000', '0']  # exact zeros
 
 
 def test_median_table_min_max_and_iqr():

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
-
-from hexa_eval.exceptions import ReportError
-from hexa_eval.metrics import Summary, summarize, tick_errors
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hexa_eval.exceptions import ReportError
+from hexa_eval.metrics import Summary, summarize, tick_errors
 from hexa_eval.report import (
     HEADERS,
     aggregate,

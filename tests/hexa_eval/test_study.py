@@ -165,7 +165,9 @@ def test_the_report_has_every_table_verdict_and_figure(kinematic, engine, tmp_pa
     assert len(links) == 22
     for link in links:
         assert (tmp_path / link).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    assert '| arc | 1 | 20 | 30 | ' in text and '| line | 3 | 5 | 30 | 0.000 | yes |' in text
+    line3_5 = format_um(summary(kinematic, 'paper-line', 3, 5.0, 30.0).finish_um)
+    assert 'e-' in line3_5  # ~1e-7 µm: its digits, not 0.000
+    assert '| arc | 1 | 20 | 30 | ' in text and f'| line | 3 | 5 | 30 | {line3_5} | yes |' in text
     arc1_20 = f'{format_um(summary(kinematic, "paper-arc", 1, 20.0, 30.0).finish_um)}'
     assert f'| arc | 1 | 20 | 30 | {arc1_20} | {"yes" if float(arc1_20) <= 10 else "no"} |' in text
     doc = json.loads((tmp_path / 'study.json').read_text())

@@ -85,7 +85,11 @@ def test_hexa_sweep_runs_resumes_and_reports(capsys, line, tmp_path):
     assert code == 0 and (doc['runs'], doc['skipped'], doc['executed'], doc['complete']) == (4, 3, 1, True)
     assert doc['summary']['ok'] == 4 and doc['parquet'].endswith('runs.parquet')
     code, out, _ = run(capsys, 'sweep', str(spec), '--out', str(out_dir))
-    assert code == 0 and '# Sweep cli' in out and '0 run(s) now (0 failed), 4 already in the table; complete.' in out
+    assert (
+        code == 0
+        and out.startswith('Sweep cli: ')
+        and '0 run(s) now (0 failed), 4 already in the table; complete.' in out
+    )
 
 
 def test_hexa_montecarlo_feasibility_and_budget(capsys, line, tmp_path):

@@ -54,9 +54,9 @@ def test_calibrate_writes_a_loadable_machine_and_a_report(capsys, tmp_path):
 def test_evaluate_prints_the_three_models(capsys):
     code, out, err = run(capsys, 'calibrate', 'paper', '--evaluate', 'paper-line')
     assert code == 0, err
-    lines = [line for line in out.splitlines() if 'CNC with the' in line]
-    assert [line.split()[3] for line in lines] == ['nominal', 'identified', 'true']
-    finish = [float(line.split('surface finish')[1].split()[0]) for line in lines]
+    lines = [line.split() for line in out.splitlines() if line.split()[1:2] == ['machine']]
+    assert [line[0] for line in lines] == ['nominal', 'identified', 'true']
+    finish = [float(line[2]) for line in lines]  # the surface finish column of the table
     assert finish[0] == pytest.approx(31.681, abs=0.01) and finish[1] < 10.0
 
 

@@ -261,8 +261,8 @@ def median_table(
         agg = aggregate(list(summaries), spread=spread)
         n_seeds.add(len(summaries))
         cells = _param_cells(params, f'results_by_seed[{i}]')
-        for field, _ in VALUE_COLUMNS:
-            med, lo, hi = agg[field]
+        for name, _ in VALUE_COLUMNS:
+            med, lo, hi = agg[name]
             cells.append(MISSING if math.isnan(med) else f'{format_um(med)} [{format_um(lo)}, {format_um(hi)}]')
         rows.append(cells)
     seeds = '/'.join(str(k) for k in sorted(n_seeds)) or '0'
@@ -289,9 +289,7 @@ def _git_commit(where: Path) -> str | None:
     import subprocess
 
     def git(*argv):
-        return subprocess.run(
-            ['git', '-C', str(where), *argv], capture_output=True, text=True, timeout=10, check=False
-        )
+        return subprocess.run(['git', '-C', str(where), *argv], capture_output=True, text=True, timeout=10, check=False)
 
     try:
         head = git('rev-parse', 'HEAD')
@@ -454,9 +452,13 @@ class Document:
                 out.append('<table>')
                 if caption:
                     out.append(f'<caption>{esc(caption)}</caption>')
-                out.append('<tr>' + ''.join(f'<th class="{side(i)}">{esc(h)}</th>' for i, h in enumerate(headers)) + '</tr>')
+                out.append(
+                    '<tr>' + ''.join(f'<th class="{side(i)}">{esc(h)}</th>' for i, h in enumerate(headers)) + '</tr>'
+                )
                 for r in rows:
-                    out.append('<tr>' + ''.join(f'<td class="{side(i)}">{esc(str(c))}</td>' for i, c in enumerate(r)) + '</tr>')
+                    out.append(
+                        '<tr>' + ''.join(f'<td class="{side(i)}">{esc(str(c))}</td>' for i, c in enumerate(r)) + '</tr>'
+                    )
                 out.append('</table>')
             elif kind == 'figure':
                 _, path, caption = b

@@ -156,9 +156,14 @@ def cmd_calibrate(args) -> int:
                 f'(true seeds {true_seed}..{true_seed + mc["draws"] - 1}): {mc["observable"]} observable, '
                 f'{mc["wall_s"]:.1f} s'
             )
-            for key, st in mc['stats'].items():
-                if st:
-                    print(f'  {key:26s} median {st["median"]:10.4f}   5%..95% {st["p05"]:10.4f} .. {st["p95"]:10.4f}')
+            from hexa_eval.report import format_number, render_table
+
+            rows = [
+                [key, *(format_number(st[q], decimals=4) for q in ('median', 'p05', 'p95'))]
+                for key, st in mc['stats'].items()
+                if st
+            ]
+            print(render_table(['quantity', 'median', '5 %', '95 %'], rows), end='')
         return 0
 
     cal = calibrate(campaign, nominal, true_seed, select=select, noise_seed=noise_seed, prior_mm=prior_mm)
@@ -210,10 +215,20 @@ def _print_summary(s: dict) -> None:
         f'  residual RMS {s["residual_rms_whitened"]:.4f} x noise, {s["iterations"]} evaluations, '
         f'{s["identify_s"]:.2f} s'
     )
-    for name, v in (s.get('evaluation') or {}).items():
+    evaluation = s.get('evaluation') or {}
+    if evaluation:
+        from hexa_eval.report import format_um, render_table
+
+        rows = [
+            [f'{name} machine', format_um(v['finish_um']), format_um(v['dev_max_um'])] for name, v in evaluation.items()
+        ]
         print(
-            f'  CNC with the {name:10s} machine: surface finish {v["finish_um"]:9.3f} um, '
-            f'max deviation {v["dev_max_um"]:9.3f} um'
+            render_table(
+                ['the CNC computes with the', 'surface finish (µm)', '‖δ‖ max (µm)'],
+                rows,
+                title='the task cut by the true machine',
+            ),
+            end='',
         )
     for name, path in (s.get('files') or {}).items():
         print(f'  {name}: {path}')

@@ -54,15 +54,26 @@ def cmd_ikp(args) -> int:
             )
         )
     else:
+        from hexa_eval.report import format_number, render_table
+
+        rows = [
+            [
+                str(i + 1),
+                format_number(l, decimals=6),
+                format_number(math.degrees(base[0, i]), decimals=2),
+                format_number(math.degrees(plat[0, i]), decimals=2),
+            ]
+            for i, l in enumerate(lengths)
+        ]
         print(
-            f'machine {machine.name}; pose x y z = {pose[0]:.6f} {pose[1]:.6f} {pose[2]:.6f} mm, '
-            f'rotation vector = {pose[3]:.6g} {pose[4]:.6g} {pose[5]:.6g} rad'
+            render_table(
+                ['leg', 'length (mm)', 'base joint angle (deg)', 'platform joint angle (deg)'],
+                rows,
+                title=f'machine {machine.name}; pose x y z = {pose[0]:.6f} {pose[1]:.6f} {pose[2]:.6f} mm, '
+                f'rotation vector = {pose[3]:.6g} {pose[4]:.6g} {pose[5]:.6g} rad',
+            ),
+            end='',
         )
-        for i, l in enumerate(lengths):
-            print(
-                f'  leg {i + 1}: {l:14.6f} mm   joint angles base {math.degrees(base[0, i]):6.2f} deg, '
-                f'platform {math.degrees(plat[0, i]):6.2f} deg'
-            )
     return 0
 
 
@@ -91,14 +102,21 @@ def cmd_fkp(args) -> int:
     if args.json:
         print(json.dumps({'machine': machine.name, 'lengths_mm': lengths.tolist(), 'solutions': rows}))
     else:
-        print(f'machine {machine.name}: {len(rows)} real assembly modes (closest to home first)')
-        for i, r in enumerate(rows):
-            x, y, z = r['position_mm']
-            a, b, c = r['rotvec_rad']
-            print(
-                f'  {i + 1:2d}: x y z = {x:12.6f} {y:12.6f} {z:12.6f} mm  rotvec = {a:9.6f} {b:9.6f} {c:9.6f} rad'
-                f'  residual {r["residual_mm"]:.1e} mm'
-            )
+        from hexa_eval.report import format_number, render_table
+
+        mm = lambda v: format_number(v, decimals=6)
+        cells = [
+            [str(i + 1), *map(mm, r['position_mm']), *map(mm, r['rotvec_rad']), format_number(r['residual_mm'], sig=2)]
+            for i, r in enumerate(rows)
+        ]
+        print(
+            render_table(
+                ['mode', 'x (mm)', 'y (mm)', 'z (mm)', 'rx (rad)', 'ry (rad)', 'rz (rad)', 'residual (mm)'],
+                cells,
+                title=f'machine {machine.name}: {len(rows)} real assembly modes (closest to home first)',
+            ),
+            end='',
+        )
     return 0
 
 

@@ -190,7 +190,10 @@ def cmd_paper(args) -> int:
             )
         report = None
         if args.out:
-            report = write_paper_report(study, Path(args.out), engine=engine)
+            from hexa_eval.report import provenance
+
+            with progress_bar('paper figures') as progress:
+                report = write_paper_report(study, Path(args.out), engine=engine, progress=progress, prov=provenance())
     failures = [f'{r.case.label}: {e}' for r in study.results.values() for e in r.errors]
     if args.json:
         doc = study.to_dict()
@@ -206,14 +209,14 @@ def cmd_paper(args) -> int:
         f'in {study.wall_s:.1f} s on {study.engine}'
     )
     if report:
-        print(f'report: {report}')
+        print(f'report: {report}, {report.with_suffix(".html")}')
     return _report_failures('paper', failures)
 
 
 # -- sweep ---------------------------------------------------------------------------------------
 def cmd_sweep(args) -> int:
     from hexa_eval.studies.spec import load_spec
-    from hexa_eval.studies.summary import summary_markdown
+    from hexa_eval.studies.summary import summary_text
     from hexa_eval.studies.sweep import run_sweep
 
     spec = load_spec(args.spec)
@@ -239,7 +242,7 @@ def cmd_sweep(args) -> int:
     if args.json:
         _print_json(doc)
         return _report_failures('sweep', failures)
-    print(summary_markdown(outcome.summary), end='')
+    print(summary_text(outcome.summary), end='')
     print(
         f'\n{outcome.n_executed} run(s) now ({outcome.n_failed} failed), {outcome.n_skipped} already in the table; '
         f'{"complete" if outcome.complete else "incomplete: run the same command again to resume"}.'
@@ -270,16 +273,25 @@ def cmd_montecarlo(args) -> int:
     if args.json:
         _print_json(mc.to_dict())
         return 0
+    from hexa_eval.report import format_um, render_table
+
     st = mc.stats()
-    print(f'monte carlo of {metric}: {mc.label}')
-    print(f'{mc.n_ok} draws ok, {len(mc.failed)} failed (seeds {mc.seeds[0]}..{mc.seeds[-1]})')
+    rows = []
     for name in ('median', 'p95', 'max', 'mean', 'min', 'std'):
         settle = mc.settled_at(name) if name in ('median', 'p95', 'mean') else None
-        note = f'   settles after {settle} draws (±{mc.settle_rel * 100:g} %)' if settle else ''
-        print(f'  {name:>6}: {st[name]:10.3f} µm{note}')
-    print(f'  within {config.tolerance_um:g} µm: {mc.share_within() * 100:.1f} % of the draws')
+        rows.append([name, format_um(st[name]), '' if settle is None else str(settle)])
+    print(
+        render_table(
+            ['statistic', f'{metric} (µm)', f'settles after (draws, ±{mc.settle_rel * 100:g} %)'],
+            rows,
+            title=f'monte carlo of {metric}: {mc.label}; {mc.n_ok} draws ok, {len(mc.failed)} failed '
+            f'(seeds {mc.seeds[0]}..{mc.seeds[-1]})',
+        ),
+        end='',
+    )
+    print(f'within {config.tolerance_um:g} µm: {mc.share_within() * 100:.1f} % of the draws')
     for seed, err in mc.failed[:5]:
-        print(f'  failed: seed {seed}: {err}')
+        print(f'failed: seed {seed}: {err}')
     if figure:
         print(f'report: {Path(args.out) / "montecarlo.md"}')
     return 0

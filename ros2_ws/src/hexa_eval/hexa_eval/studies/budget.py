@@ -62,20 +62,21 @@ class Budget:
         )
 
     def table_text(self) -> str:
-        lines = [
-            f'error budget of {self.metric} (µm): {self.label}, {len(self.seeds)} seed(s)',
-            f'{"source":<14}{"alone":>12}{"excess":>12}{"share":>9}  magnitudes',
+        from hexa_eval.report import format_um, render_table
+
+        rows = [
+            [r.source, format_um(r.finish_um), format_um(r.excess_um), f'{r.share * 100:.1f} %', ', '.join(r.fields)]
+            for r in self.rows
         ]
-        for r in self.rows:
-            lines.append(
-                f'{r.source:<14}{r.finish_um:12.3f}{r.excess_um:12.3f}{r.share * 100:8.1f}%  {", ".join(r.fields)}'
-            )
-        lines.append(f'{"none":<14}{self.all_off_um:12.3f}')
-        lines.append(
-            f'{"all together":<14}{self.all_on_um:12.3f}   (floor + sum of excesses '
-            f'{self.all_off_um + self.excess_sum_um:.3f})'
+        rows.append(['none', format_um(self.all_off_um), '', '', 'every source off (the kinematic floor)'])
+        rows.append(['all together', format_um(self.all_on_um), '', '', ''])
+        return render_table(
+            ['source', f'{self.metric} alone (µm)', 'excess (µm)', 'share', 'magnitudes'],
+            rows,
+            title=f'error budget of {self.metric} (µm): {self.label}, {len(self.seeds)} seed(s)',
+            caption=f'floor + sum of the excesses: {format_um(self.all_off_um + self.excess_sum_um)} µm '
+            '(sources do not add: the finish is a max − min)',
         )
-        return '\n'.join(lines) + '\n'
 
     def to_dict(self) -> dict:
         return {

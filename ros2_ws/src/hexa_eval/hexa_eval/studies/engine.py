@@ -272,6 +272,8 @@ class Engine:
     ) -> list[dict]:
         """Records in the order of configs."""
         out: list = [None] * len(configs)
+        if progress:
+            progress(0, len(configs))  # the total before the first run ends (a bar shows 0/N, not 0/?)
         for done, (i, rec) in enumerate(self.imap(configs, options), 1):
             out[i] = rec
             if progress:

@@ -80,22 +80,16 @@ class FeasibilityMap:
         return self.cells[(order, T_p_ms)]
 
     def table_text(self) -> str:
+        from hexa_eval.report import render_table
+
         head = ['order'] + [f'T_p {tp:g} ms' for tp in self.cycles_ms]
         rows = [[order_label(o)] + [self.cell(o, tp).text() for tp in self.cycles_ms] for o in self.orders]
-        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-        fmt = lambda cells: '  '.join(c.rjust(w) for c, w in zip(cells, widths))
         lo, hi = self.feed_range
-        return (
-            '\n'.join(
-                [
-                    f'highest F_r (m/min) with {self.metric} ≤ {self.tolerance_um:g} µm: {self.label} '
-                    f'(range {lo:g}-{hi:g}, step {self.resolution_m_min:g})',
-                    fmt(head),
-                    fmt(['-' * w for w in widths]),
-                ]
-                + [fmt(r) for r in rows]
-            )
-            + '\n'
+        return render_table(
+            head,
+            rows,
+            title=f'highest F_r (m/min) with {self.metric} ≤ {self.tolerance_um:g} µm: {self.label}',
+            caption=f'bisection on {lo:g}-{hi:g} m/min, step {self.resolution_m_min:g} m/min',
         )
 
     def to_dict(self) -> dict:

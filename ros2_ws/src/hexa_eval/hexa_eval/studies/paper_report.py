@@ -22,12 +22,23 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from hexa_eval.report import HEADERS, VALUE_COLUMNS, aggregate, format_um, row_cells, to_markdown
+from hexa_eval.report import (
+    HEADERS,
+    VALUE_COLUMNS,
+    Document,
+    aggregate,
+    format_um,
+    markdown_table,
+    render_table,
+    row_cells,
+)
 from hexa_eval.studies.paper import (
     CYCLES_MS,
     FEED_GROUP_T_P_MS,
     HSM_FEED_M_MIN,
     HSM_MIN_FEED_M_MIN,
+    PATH_FIGURE_FEED_M_MIN,
+    PATH_FIGURE_T_P_MS,
     TASK_LABELS,
     UHSM_FEED_M_MIN,
     Case,
@@ -105,13 +116,18 @@ def paper_figure_jobs(study: PaperStudy, folder) -> list[FigureJob]:
     return jobs
 
 
-def draw(jobs: Sequence[FigureJob], engine=None) -> list[Path]:
-    """Every job, in parallel on engine when given; paths in job order."""
-    if engine is None:
-        return [Path(render(j)) for j in jobs]
-    out: list = [None] * len(jobs)
-    for i, p in engine.imap_calls(render, list(jobs)):
+def draw(jobs: Sequence[FigureJob], engine=None, progress=None) -> list[Path]:
+    """Every job, in parallel on engine when given; paths in job order. progress(done, total)
+    after each figure (and once with 0 before the first)."""
+    total = len(jobs)
+    if progress:
+        progress(0, total)
+    out: list = [None] * total
+    calls = enumerate(map(render, jobs)) if engine is None else engine.imap_calls(render, list(jobs))
+    for done, (i, p) in enumerate(calls, 1):
         out[i] = Path(p)
+        if progress:
+            progress(done, total)
     return out
 
 
@@ -153,31 +169,26 @@ def feasibility_headers(study: PaperStudy) -> list[str]:
 
 
 def feasibility_text(study: PaperStudy) -> str:
-    """The feasibility table as aligned plain text (finish in µm, then the verdict)."""
-    headers = feasibility_headers(study)
-    rows = feasibility_rows(study)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
-    line = lambda cells: '  '.join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
-    out = [
-        f'surface finish (µm, max − min of ε_z on the cut) within {study.tolerance_um:g} µm?',
-        line(headers),
-        line(['-' * w for w in widths]),
-    ]
-    out += [line(r) for r in rows]
-    return '\n'.join(out) + '\n'
+    """The feasibility table as plain text (finish in µm, then the verdict)."""
+    return render_table(
+        feasibility_headers(study),
+        feasibility_rows(study),
+        title=f'surface finish (µm, max − min of ε_z on the cut) within {study.tolerance_um:g} µm?',
+        left=2,
+    )
 
 
 def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ['| ' + ' | '.join(headers) + ' |', '|' + '|'.join([':---'] * 2 + ['---:'] * (len(headers) - 2)) + '|']
-    lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
-    return '\n'.join(lines) + '\n'
+    return markdown_table(headers, rows, left=2)
 
 
-def table_markdown(study: PaperStudy, spec: TableSpec) -> str:
-    """One study table in Markdown: single values, or `median [min, max]` over the seeds."""
+def table_cells(study: PaperStudy, spec: TableSpec) -> tuple[list[str], list[list[str]], str | None, list[str]]:
+    """One study table: headers, rows (single values, or `median [min, max]` over the seeds),
+    its caption and one line per failed case."""
     done = [c for c in spec.cases if c in study.results and study.results[c].ok]
+    caption = None
     if len(study.seeds) == 1:
-        text = to_markdown([(c.params, study.results[c].summaries[0]) for c in done]) if done else ''
+        rows = [row_cells(c.params, study.results[c].summaries[0]) for c in done]
     else:
         rows = []
         for c in done:
@@ -188,9 +199,22 @@ def table_markdown(study: PaperStudy, spec: TableSpec) -> str:
                 f'{format_um(agg[f][0])} [{format_um(agg[f][1])}, {format_um(agg[f][2])}]' for f, _ in VALUE_COLUMNS
             ]
             rows.append(cells)
-        text = _md_table(HEADERS, rows) + f'\nmedian [min, max] over {len(study.seeds)} seeds, µm\n'
-    failed = [c for c in spec.cases if c in study.results and not study.results[c].ok]
-    text += ''.join(f'\n- failed: {c.label}: {study.results[c].errors[0]}' for c in failed)
+        caption = f'median [min, max] over {len(study.seeds)} seeds, µm'
+    failed = [
+        f'failed: {c.label}: {study.results[c].errors[0]}'
+        for c in spec.cases
+        if c in study.results and not study.results[c].ok
+    ]
+    return list(HEADERS), rows, caption, failed
+
+
+def table_markdown(study: PaperStudy, spec: TableSpec) -> str:
+    """One study table in Markdown: single values, or `median [min, max]` over the seeds."""
+    headers, rows, caption, failed = table_cells(study, spec)
+    text = markdown_table(headers, rows) if rows else ''
+    if caption:
+        text += f'\n{caption}\n'
+    text += ''.join(f'\n- {f}' for f in failed)
     return text + ('\n' if failed else '')
 
 
@@ -213,55 +237,158 @@ def case_rows(study: PaperStudy) -> list[list[str]]:
     ]
 
 
-def write_paper_report(study: PaperStudy, folder, *, engine=None, figures: bool = True) -> Path:
-    """report.md, study.json and figures/*.png in folder; returns the report's path."""
-    folder = Path(folder)
-    (folder / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
-    drawn = draw(paper_figure_jobs(study, folder / FIGURES_DIR), engine) if figures else []
-    (folder / STUDY_JSON).write_text(json.dumps(study.to_dict(), indent=2, allow_nan=False) + '\n')
+# -- the conclusion in words ------------------------------------------------------------------------
+def _ms_list(values) -> str:
+    return ', '.join(f'{v:g}' for v in values)
+
+
+def hsm_phrase(hsm: dict[float, bool | None]) -> str:
+    """'HSM (30 m/min) feasible at every T_p (5, 10, 20 ms)', '... at T_p 5, 10 ms, not at 20 ms', ..."""
+    yes = [tp for tp, v in hsm.items() if v is True]
+    no = [tp for tp, v in hsm.items() if v is False]
+    unknown = [tp for tp, v in hsm.items() if v is None]
+    head = f'HSM ({HSM_FEED_M_MIN:g} m/min)'
+    if yes and not no and not unknown:
+        text = f'{head} feasible at every T_p ({_ms_list(yes)} ms)'
+    elif no and not yes and not unknown:
+        text = f'{head} not feasible at any T_p ({_ms_list(no)} ms)'
+    else:
+        parts = []
+        if yes:
+            parts.append(f'feasible at T_p {_ms_list(yes)} ms')
+        if no:
+            parts.append(f'not at T_p {_ms_list(no)} ms' if yes else f'not feasible at T_p {_ms_list(no)} ms')
+        if unknown:
+            parts.append(f'unknown at T_p {_ms_list(unknown)} ms (failed)')
+        text = f'{head} ' + ', '.join(parts)
+    return text
+
+
+def uhsm_phrase(uhsm: bool | None) -> str:
+    head = f'UHSM ({UHSM_FEED_M_MIN:g} m/min, T_p {FEED_GROUP_T_P_MS:g} ms)'
+    return f'{head} ' + ('unknown (failed)' if uhsm is None else 'feasible' if uhsm else 'not feasible')
+
+
+def conclusion(study: PaperStudy) -> tuple[str, list[str]]:
+    """A headline and one sentence per path and order: how many cases meet the tolerance, the
+    range of their finish, and the HSM / UHSM verdicts as hexa_eval.studies.paper defines them."""
+    tol = study.tolerance_um
+    ran = [c for c in study_cases(study.orders, study.tasks) if c in study.results]
+    within = [c for c in ran if study.within(c)]
+    hsm_all, uhsm_all = [], []
+    lines = []
+    for f in study.feasibility():
+        path = TASK_LABELS.get(f.task, f.task)
+        cases = [c for c in ran if c.task == f.task and c.order == f.order]
+        ok = [c for c in cases if study.within(c)]
+        finishes = [study.results[c].finish_um() for c in cases]
+        worst = [x[1] for x in finishes if x is not None]
+        what = 'finish' if len(study.seeds) == 1 else 'worst-seed finish'
+        spread = f' ({what} {format_um(min(worst))} to {format_um(max(worst))} µm)' if worst else ''
+        outside = [c for c in cases if study.within(c) is False]
+        unknown = [c for c in cases if study.within(c) is None]
+        where = ''
+        if outside:
+            where += '; outside at ' + ', '.join(f'T_p {c.T_p_ms:g} ms and F_r {c.feed_m_min:g} m/min' for c in outside)
+        if unknown:
+            where += '; failed at ' + ', '.join(f'T_p {c.T_p_ms:g} ms and F_r {c.feed_m_min:g} m/min' for c in unknown)
+        lines.append(
+            f'{path}, order {order_label(f.order)}: {len(ok)} of {len(cases)} cases within {tol:g} µm{spread}{where}; '
+            f'{hsm_phrase(f.hsm)}; {uhsm_phrase(f.uhsm)}.'
+        )
+        if f.hsm and all(v is True for v in f.hsm.values()):
+            hsm_all.append(f'{path} order {order_label(f.order)}')
+        if f.uhsm:
+            uhsm_all.append(f'{path} order {order_label(f.order)}')
+    headline = (
+        f'{len(within)} of {len(ran)} cases meet the {tol:g} µm tolerance on the surface finish. '
+        f'HSM ({HSM_FEED_M_MIN:g} m/min) at every T_p: {", ".join(hsm_all) or "none"}. '
+        f'UHSM ({UHSM_FEED_M_MIN:g} m/min): {", ".join(uhsm_all) or "none"}.'
+    )
+    return headline, lines
+
+
+def figure_caption(job: FigureJob, study: PaperStudy) -> str:
+    """What a figure of the study shows, in words."""
+    if job.kind == 'path':
+        return (
+            f'Fig. 21 of the paper: the simulated path of the {job.title} at T_p {PATH_FIGURE_T_P_MS:g} ms and '
+            f'F_r {PATH_FIGURE_FEED_M_MIN:g} m/min, with its error exaggerated so that it shows, in the plane '
+            'where the error lies.'
+        )
+    curves = ', '.join(job.series)
+    return (
+        f'{job.title}: the deviation ‖δ‖ from the nominal path and the vertical error ε_z on the cut, one '
+        f'curve per case ({curves}). The surface finish is max − min of ε_z; the {study.tolerance_um:g} µm '
+        'tolerance is marked where the verdict is taken.'
+    )
+
+
+def paper_document(study: PaperStudy, figures: Sequence[tuple[str, str]] = (), prov: dict | None = None) -> Document:
+    """The report as a Document (Markdown and HTML from one content): provenance, conclusion,
+    settings, feasibility, every case, the Table-2 tables, the figures with their captions."""
     b = study.base
     errors = ', '.join(b.errors.enabled()) or 'off (kinematics, time and interpolation only)'
     seeds = ', '.join(map(str, study.seeds))
-    md = [
-        "# The paper's study (§6.2)",
-        '',
+    doc = Document("The paper's study (§6.2)")
+    headline, lines = conclusion(study)
+    doc.heading('Conclusion').paragraph(headline).bullets(lines)
+    doc.heading('Settings').paragraph(
         f'Machine {b.machine}; T_s {b.T_s_s * 1e3:g} ms; servo {b.servo}; error sources: {errors}; '
         f'seed(s) {seeds}; tolerance {study.tolerance_um:g} µm; '
         f'{"ROS graph, lock-step" if study.graph else "in-process runner"} ({study.engine}); '
-        f'{study.wall_s:.1f} s.',
-        '',
+        f'{study.wall_s:.1f} s.'
+    ).paragraph(
         'Surface finish: max − min of the vertical error ε_z on the cut (§6.2). A case is within tolerance '
         'when its finish is at most the tolerance for every seed. HSM means feedrates of '
         f"{HSM_MIN_FEED_M_MIN:g} m/min and more, judged at the paper's HSM feedrate {HSM_FEED_M_MIN:g} m/min; "
-        f'UHSM at {UHSM_FEED_M_MIN:g} m/min (studied at T_p {FEED_GROUP_T_P_MS:g} ms only).',
-        '',
-        '## Feasibility',
-        '',
-        'Finish in µm, then whether it is within tolerance.',
-        '',
-        _md_table(feasibility_headers(study), feasibility_rows(study)),
-        '## Every case',
-        '',
-        _md_table(
-            ['path', 'order', 'T_p (ms)', 'F_r (m/min)', 'finish (µm)', f'within {study.tolerance_um:g} µm'],
-            case_rows(study),
-        ),
-        '## Tables',
-        '',
+        f'UHSM at {UHSM_FEED_M_MIN:g} m/min (studied at T_p {FEED_GROUP_T_P_MS:g} ms only).'
+    )
+    if prov:
+        doc.heading('Provenance').table(['what', 'value'], [[k, v] for k, v in prov.items()], left=2)
+    doc.heading('Feasibility').table(
+        feasibility_headers(study),
+        feasibility_rows(study),
+        left=2,
+        caption='Finish in µm, then whether it is within tolerance.',
+    )
+    doc.heading('Every case').table(
+        ['path', 'order', 'T_p (ms)', 'F_r (m/min)', 'finish (µm)', f'within {study.tolerance_um:g} µm'],
+        case_rows(study),
+        left=2,
+    )
+    doc.heading('Tables').paragraph(
         "In the columns of the paper's Table 2, µm. One table per path and group "
-        '(hexa_eval.studies.paper defines the grouping).',
-        '',
-    ]
+        '(hexa_eval.studies.paper defines the grouping).'
+    )
     for spec in study.tables():
-        md += [f'### {spec.title}', '', table_markdown(study, spec)]
-    if drawn:
-        md += ['## Figures', '']
-        md += [f'![{p.stem}]({FIGURES_DIR}/{p.name})\n' for p in drawn]
+        headers, rows, caption, failed = table_cells(study, spec)
+        doc.heading(spec.title, 3)
+        if rows:
+            doc.table(headers, rows, caption=caption)
+        doc.bullets(failed)
+    if figures:
+        doc.heading('Figures')
+        for path, caption in figures:
+            doc.figure(path, caption)
     if study.notes:
-        md += ['## Notes', ''] + [f'- {n}' for n in study.notes] + ['']
-    path = folder / REPORT_NAME
-    path.write_text('\n'.join(md))
-    return path
+        doc.heading('Notes').bullets(study.notes)
+    return doc
+
+
+def write_paper_report(
+    study: PaperStudy, folder, *, engine=None, figures: bool = True, progress=None, prov: dict | None = None
+) -> Path:
+    """report.md, report.html (self-contained), study.json and figures/*.png in folder; returns
+    report.md's path. progress(done, total) is called per figure drawn; prov: provenance()."""
+    folder = Path(folder)
+    (folder / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+    jobs = paper_figure_jobs(study, folder / FIGURES_DIR) if figures else []
+    drawn = draw(jobs, engine, progress=progress)
+    (folder / STUDY_JSON).write_text(json.dumps(study.to_dict(), indent=2, allow_nan=False) + '\n')
+    captions = [(f'{FIGURES_DIR}/{p.name}', figure_caption(j, study)) for j, p in zip(jobs, drawn)]
+    md, _ = paper_document(study, captions, prov).write(folder, Path(REPORT_NAME).stem)
+    return md
 
 
 # -- the other studies ----------------------------------------------------------------------------

@@ -69,7 +69,9 @@ def summarize_sweep(spec: SweepSpec, table_path, keys: set[str] | None = None) -
 
 
 def _fmt(x) -> str:
-    return 'n/a' if x is None else (f'{x:.3f}' if isinstance(x, float) else str(x))
+    from hexa_eval.report import format_number
+
+    return format_number(x) if isinstance(x, float) or x is None else str(x)
 
 
 def _fmt_param(x) -> str:
@@ -110,3 +112,28 @@ def summary_markdown(s: dict) -> str:
     if s['failures']:
         lines += ['', 'Failures:', ''] + [f'- {f["runs"]} × {f["error"]}' for f in s['failures']]
     return '\n'.join(lines) + '\n'
+
+
+def summary_text(s: dict) -> str:
+    """The same summary as the terminal prints it: plain-text tables (hexa_eval.report.render_table)."""
+    from hexa_eval.report import render_table
+
+    out = [
+        f'Sweep {s["name"]}: {s["runs"]} runs: {s["ok"]} ok, {s["failed"]} failed, {s["missing"]} not run yet '
+        f'(spec {s["spec"]}).\n'
+    ]
+    cols = ['runs', 'min', 'median', 'max']
+    rows = [[m, str(st['n']), _fmt(st['min']), _fmt(st['median']), _fmt(st['max'])] for m, st in s['metrics'].items()]
+    out.append(render_table(['metric (µm)', *cols], rows))
+    for name, by in s['finish_by_value'].items():
+        rows = [[_fmt_param(r['value']), str(r['n']), _fmt(r['min']), _fmt(r['median']), _fmt(r['max'])] for r in by]
+        out.append(render_table([name, *cols], rows, title=f'surface finish (µm) by {name}'))
+    if s['worst_finish']:
+        out.append(
+            'worst finish: '
+            + ', '.join(f'{k} = {_fmt(v) if k == "finish_um" else _fmt_param(v)}' for k, v in s['worst_finish'].items())
+            + '\n'
+        )
+    if s['failures']:
+        out.append('failures:\n' + ''.join(f'  {f["runs"]} × {f["error"]}\n' for f in s['failures']))
+    return '\n'.join(out)

@@ -1,0 +1,123 @@
+"""Progress on stderr, nothing but the asked-for output on stdout: commands run as a user runs
+them in a terminal (stderr on a pseudo-terminal, so the bar shows) with stdout to a pipe."""
+
+import json
+import os
+import pty
+import re
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+SHORT_LINE = str(Path(__file__).resolve().parents[1] / 'ros' / 'short_line.yaml')
+ANSI = re.compile(r'\x1b\[[0-9;?]*[A-Za-z]')
+COUNT = re.compile(r'(\d+)/(\d+|\?)')
+
+
+def run_in_terminal(*argv, timeout_s=600):
+    """(exit code, stdout bytes, stderr lines): stderr on a pty, ANSI codes removed, split at CR and LF."""
+    master, slave = pty.openpty()
+    env = {**os.environ, 'COLUMNS': '120', 'TERM': 'xterm-256color'}
+    env.pop('NO_COLOR', None)
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'hexa_eval.cli', *argv],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        stdin=subprocess.DEVNULL,
+        env=env,
+    )
+    os.close(slave)
+    chunks = []
+
+    def pump():
+        while True:
+            try:
+                b = os.read(master, 65536)
+            except OSError:  # EIO: the child closed its end
+                break
+            if not b:
+                break
+            chunks.append(b)
+
+    reader = threading.Thread(target=pump, daemon=True)
+    reader.start()
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    reader.join(timeout=10)
+    os.close(master)
+    text = ANSI.sub('', b''.join(chunks).decode('utf-8', 'replace'))
+    return proc.returncode, out, [ln.strip() for ln in re.split(r'[\r\n]+', text) if ln.strip()]
+
+
+def bar_counts(lines, label):
+    """(done, total) of every drawn line of the bar `label`; total None while it was unknown."""
+    out = []
+    for ln in lines:
+        if ln.startswith(label):
+            if 'starting' in ln:
+                out.append((0, None))
+                continue
+            m = COUNT.search(ln)
+            assert m, ln
+            assert m.group(2) != '?', ln  # a bar without a total
+            out.append((int(m.group(1)), int(m.group(2))))
+    return out
+
+
+def check_bar(lines, label, total=None):
+    counts = [c for c in bar_counts(lines, label) if c[1] is not None]
+    assert counts, f'no progress line for {label!r} in {lines[-5:]}'
+    assert counts[-1][0] == counts[-1][1] and (total is None or counts[-1][1] == total), counts[-3:]
+    assert all(0 <= d <= t for d, t in counts)
+    drawn = [ln for ln in lines if ln.startswith(label) and COUNT.search(ln)]
+    assert all('eta' in ln for ln in drawn)  # and its time to go
+    return counts
+
+
+def test_sim_json_under_a_terminal_is_one_json_object_and_the_bar_is_on_stderr():
+    code, out, err = run_in_terminal('sim', SHORT_LINE, '--order', '1', '--json')
+    assert code == 0, err[-5:]
+    text = out.decode('utf-8')
+    assert text.endswith('}\n') and text.count('\n') == 1  # one line, no blank line before or after
+    doc = json.loads(text)
+    assert doc['order'] == 1 and doc['finish_um'] > 0
+    check_bar(err, 'simulating')
+
+
+def test_montecarlo_json_under_a_terminal(tmp_path):
+    code, out, err = run_in_terminal('montecarlo', SHORT_LINE, '--draws', '3', '--workers', '1', '--json')
+    assert code == 0, err[-5:]
+    doc = json.loads(out.decode('utf-8'))  # nothing else on stdout
+    assert out.decode('utf-8').strip().count('\n') == 0
+    assert doc['draws'] == doc['ok'] == 3
+    check_bar(err, 'monte carlo', total=3)
+
+
+def test_paper_shows_the_runs_then_the_figures_with_totals_and_json_stays_alone(tmp_path):
+    """`hexa paper` (orders 3: 10 runs, 6 figures): a total from the start, the figures counted."""
+    code, out, err = run_in_terminal(
+        'paper', '--errors', 'off', '--orders', '3', '--workers', '2', '--out', str(tmp_path), '--json'
+    )
+    assert code == 0, err[-5:]
+    doc = json.loads(out.decode('utf-8'))
+    assert len(doc['cases']) == 10 and doc['report'] == str(tmp_path / 'report.md')
+    runs = check_bar(err, 'paper study', total=10)
+    assert runs[0] == (0, 10)  # the total before the first run ends (not 0/?)
+    check_bar(err, 'paper figures', total=6)
+    assert (tmp_path / 'report.html').stat().st_size > 0
+
+
+@pytest.mark.parametrize('argv', [('sim', SHORT_LINE, '--order', '1')])
+def test_the_text_output_has_no_terminal_codes_on_stdout(argv):
+    code, out, err = run_in_terminal(*argv)
+    assert code in (0, 1), err[-5:]
+    text = out.decode('utf-8')
+    assert '\x1b' not in text and '━' not in text  # the bar stayed on stderr
+    assert text.splitlines()[0] == f'{SHORT_LINE} on paper'

@@ -133,7 +133,7 @@ def test_hexa_montecarlo_feasibility_and_budget(capsys, line, tmp_path):
     assert code == 0 and cell['status'] == 'limit' and cell['first_outside_m_min'] - cell['max_feed_m_min'] == 0.5
     code, out, _ = run(capsys, 'budget', line, '--order', '3', '--workers', '2', '--out', str(tmp_path / 'b'))
     assert code == 0 and out.splitlines()[0].startswith('error budget of finish_um (µm): line')
-    assert [line_.split()[0] for line_ in out.splitlines()[2:9]] == [
+    assert [line_.split()[0] for line_ in out.splitlines()[3:10]] == [  # title, header, rule, rows
         'cad',
         'sensor',
         'configuration',
@@ -143,6 +143,10 @@ def test_hexa_montecarlo_feasibility_and_budget(capsys, line, tmp_path):
         'async',
     ]
     assert (tmp_path / 'b' / 'budget.png').exists()
+    assert out.splitlines()[10].split()[0] == 'none' and out.splitlines()[11].startswith('  all together')
+    page = (tmp_path / 'b' / 'budget.html').read_text()
+    assert page.count('<img src="data:image/png;base64,') == 1 and 'Provenance' in page
+    assert '## Provenance' in (tmp_path / 'b' / 'budget.md').read_text()
 
 
 def test_bad_input_is_one_line_and_exit_2(capsys, line, tmp_path):

@@ -365,7 +365,7 @@ class Document:
     self-contained HTML file (figures inline as base64 data URIs, no external link).
 
     Blocks: ('h', level, text), ('p', text), ('ul', [items]), ('table', headers, rows, left,
-    caption), ('figure', path relative to the folder, caption)."""
+    caption), ('figure', path relative to the folder, caption, alt text)."""
 
     title: str
     blocks: list = field(default_factory=list)
@@ -387,8 +387,8 @@ class Document:
         self.blocks.append(('table', list(headers), [list(r) for r in rows], left, caption))
         return self
 
-    def figure(self, path: str, caption: str) -> 'Document':
-        self.blocks.append(('figure', path, caption))
+    def figure(self, path: str, caption: str, alt: str | None = None) -> 'Document':
+        self.blocks.append(('figure', path, caption, alt or Path(path).stem))
         return self
 
     def figures(self) -> list[tuple[str, str]]:
@@ -410,8 +410,8 @@ class Document:
                 if caption:
                     out += [caption, '']
             elif kind == 'figure':
-                _, path, caption = b
-                out += [f'![{Path(path).stem}]({path})', '', f'*{caption}*', '']
+                _, path, caption, alt = b
+                out += [f'![{alt}]({path})', '', f'*{caption}*', '']
         return '\n'.join(out).rstrip('\n') + '\n'
 
     def html(self, folder) -> str:
@@ -461,10 +461,10 @@ class Document:
                     )
                 out.append('</table>')
             elif kind == 'figure':
-                _, path, caption = b
+                _, path, caption, alt = b
                 data = base64.b64encode((Path(folder) / path).read_bytes()).decode('ascii')
                 out.append(
-                    f'<figure><img src="data:image/png;base64,{data}" alt="{esc(Path(path).stem)}">'
+                    f'<figure><img src="data:image/png;base64,{data}" alt="{esc(alt)}">'
                     f'<figcaption>{esc(caption)}</figcaption></figure>'
                 )
         out += ['</body>', '</html>']

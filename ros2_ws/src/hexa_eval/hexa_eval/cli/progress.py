@@ -53,3 +53,21 @@ def progress_bar(label: str, total: int | None = None):
     task = bar.add_task(label, total=total)
     with bar:
         yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
+@contextlib.contextmanager
+def counted(label: str, total: int):
+    """Yield ``step()`` that counts one of `total` pieces of work done (figures written, ...),
+    shown like progress_bar; step does nothing when stderr is no terminal."""
+    with progress_bar(label, total=total) as progress:
+        done = 0
+
+        def step():
+            nonlocal done
+            done += 1
+            if progress:
+                progress(done, total)
+
+        if progress:
+            progress(0, total)
+        yield step

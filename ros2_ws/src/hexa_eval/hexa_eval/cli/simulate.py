@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
-from hexa_eval.cli.progress import progress_bar
+from hexa_eval.cli.progress import counted, progress_bar
 
 #: Exit code of a run the controller aborted (a following error, a tolerance): a result, reported.
 EXIT_ABORTED = 1
@@ -28,7 +28,7 @@ def print_result(result, args, title=None):
     if args.json:
         print(json.dumps(result.to_dict()))
         return
-    from hexa_eval.report import table_rows
+    from hexa_eval.report import format_um, table_rows
 
     if result.abort is not None:
         print(abort_line(result.abort))
@@ -41,7 +41,7 @@ def print_result(result, args, title=None):
     s = result.summary
     verdict = 'within' if s.within_tolerance else 'OUTSIDE'
     print(
-        f'surface finish (max - min of ε_z): {s.finish_um:.3f} µm; deviation {verdict} the '
+        f'surface finish (max - min of ε_z): {format_um(s.finish_um)} µm; deviation {verdict} the '
         f'{s.tolerance_um:g} µm tolerance tube; errors: {", ".join(result.config.errors.enabled()) or "off"}; '
         f'{result.simulated_s:.3f} s simulated in {result.wall_s:.2f} s'
     )
@@ -53,7 +53,7 @@ def print_result(result, args, title=None):
             f'cycle {f["programmed_cycle_s"]:.3f} s at F -> {f["cycle_s"]:.3f} s'
         )
     if result.config.servo == 'pid' or (result.controller and result.controller['servo'] != 'paper'):
-        print('servo following error max per axis (µm): ' + ' '.join(f'{v:.3f}' for v in result.following_error_max_um))
+        print('servo following error max per axis (µm): ' + ' '.join(map(format_um, result.following_error_max_um)))
 
 
 def cmd_sim(args) -> int:
@@ -66,13 +66,14 @@ def cmd_sim(args) -> int:
         result = simulate(config, progress=progress, keep_ticks=bool(args.plot))  # the plots need the ticks
     print_result(result, args)
     if args.plot and result.errors is not None:
-        written = write_plots(result, Path(args.plot))
+        with counted('plots', 2) as step:
+            written = write_plots(result, Path(args.plot), step)
         if not args.json:
             print('plots: ' + ', '.join(str(p) for p in written))
     return EXIT_ABORTED if result.aborted else 0
 
 
-def write_plots(result, folder: Path) -> list:
+def write_plots(result, folder: Path, step=lambda: None) -> list:
     from hexa_cam.task import load_task
     from hexa_eval.plots import plot_errors_vs_time, plot_path_exaggerated
 
@@ -82,12 +83,14 @@ def write_plots(result, folder: Path) -> list:
     e = result.errors
     label = f'order {c.order}, T_p {c.T_p_s * 1e3:g} ms, F_r {result.feed_m_min:g} m/min'
     first = plot_errors_vs_time(e.t_s, {label: (e.dev_um, e.ez_um)}, folder / f'{stem}-errors.png')
+    step()
     from hexa_cam.feed_plan import auto_feed
 
     auto, programmed = auto_feed(c.feed_m_min)
     task = load_task(c.task, feed_m_min=programmed, interpreter=c.interpreter, ini=c.ini)
     nominal = task.evaluate(np.linspace(0.0, task.duration_s, 2000)).position_mm
     second = plot_path_exaggerated(nominal, result.ticks.position_mm, e.eps_vec_um, folder / f'{stem}-path.png')
+    step()
     return [first, second]
 
 

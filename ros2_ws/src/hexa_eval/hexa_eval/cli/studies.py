@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from hexa_eval.cli.options import add_controller_option, add_sim_options, check_dir, sim_config
-from hexa_eval.cli.progress import progress_bar
+from hexa_eval.cli.progress import counted, progress_bar
 from hexa_eval.exceptions import UsageError
 
 #: Exit code of a study whose runs did not all succeed (each failure's reason is on stderr).
@@ -253,8 +253,9 @@ def cmd_sweep(args) -> int:
 
 # -- montecarlo ----------------------------------------------------------------------------------
 def cmd_montecarlo(args) -> int:
+    from hexa_eval.report import provenance
     from hexa_eval.studies.montecarlo import monte_carlo
-    from hexa_eval.studies.paper_report import montecarlo_figure, montecarlo_markdown
+    from hexa_eval.studies.paper_report import montecarlo_document, montecarlo_figure
 
     config = sim_config(args).replace(tolerance_um=args.tolerance)
     metric = _metric(args.metric)
@@ -267,8 +268,11 @@ def cmd_montecarlo(args) -> int:
         )
     figure = None
     if args.out:
-        figure = montecarlo_figure(mc, Path(args.out) / 'montecarlo.png')
-        (Path(args.out) / 'montecarlo.md').write_text(montecarlo_markdown(mc, figure.name))
+        with counted('monte carlo figure and report', 2) as step:
+            figure = montecarlo_figure(mc, Path(args.out) / 'montecarlo.png')
+            step()
+            montecarlo_document(mc, figure.name, provenance()).write(args.out, 'montecarlo')
+            step()
         (Path(args.out) / 'montecarlo.json').write_text(json.dumps(mc.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(mc.to_dict())
@@ -293,7 +297,7 @@ def cmd_montecarlo(args) -> int:
     for seed, err in mc.failed[:5]:
         print(f'failed: seed {seed}: {err}')
     if figure:
-        print(f'report: {Path(args.out) / "montecarlo.md"}')
+        print(f'report: {Path(args.out) / "montecarlo.md"}, {Path(args.out) / "montecarlo.html"}')
     return 0
 
 
@@ -304,8 +308,9 @@ MAX_BISECTION_STEPS_SPAN = 2.0**40
 # -- feasibility ---------------------------------------------------------------------------------
 def cmd_feasibility(args) -> int:
     from hexa_eval.inputs import SIM_LIMITS
+    from hexa_eval.report import provenance
     from hexa_eval.studies.feasibility import feasibility_map
-    from hexa_eval.studies.paper_report import feasibility_figure, feasibility_markdown
+    from hexa_eval.studies.paper_report import feasibility_document, feasibility_figure
 
     tp_ms = SIM_LIMITS['T_p_s'].scaled(1e3, 'ms')
     for tp in args.tps:
@@ -352,8 +357,11 @@ def cmd_feasibility(args) -> int:
         )
     if args.out:
         out = Path(args.out)
-        fig = feasibility_figure(fmap, out / 'feasibility.png')
-        (out / 'feasibility.md').write_text(feasibility_markdown(fmap, fig.name))
+        with counted('feasibility figure and report', 2) as step:
+            fig = feasibility_figure(fmap, out / 'feasibility.png')
+            step()
+            feasibility_document(fmap, fig.name, provenance()).write(out, 'feasibility')
+            step()
         (out / 'feasibility.json').write_text(json.dumps(fmap.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(fmap.to_dict())
@@ -361,14 +369,15 @@ def cmd_feasibility(args) -> int:
     print(fmap.table_text(), end='')
     print(f'{fmap.runs} runs')
     if args.out:
-        print(f'report: {Path(args.out) / "feasibility.md"}')
+        print(f'report: {Path(args.out) / "feasibility.md"}, {Path(args.out) / "feasibility.html"}')
     return 0
 
 
 # -- budget --------------------------------------------------------------------------------------
 def cmd_budget(args) -> int:
+    from hexa_eval.report import provenance
     from hexa_eval.studies.budget import error_budget
-    from hexa_eval.studies.paper_report import budget_figure, budget_markdown
+    from hexa_eval.studies.paper_report import budget_document, budget_figure
 
     config = sim_config(args)
     if not config.errors.enabled():
@@ -380,8 +389,11 @@ def cmd_budget(args) -> int:
         budget = error_budget(config, engine=engine, seeds=seeds, metric=_metric(args.metric), progress=progress)
     if args.out:
         out = Path(args.out)
-        fig = budget_figure(budget, out / 'budget.png')
-        (out / 'budget.md').write_text(budget_markdown(budget, fig.name))
+        with counted('budget figure and report', 2) as step:
+            fig = budget_figure(budget, out / 'budget.png')
+            step()
+            budget_document(budget, fig.name, provenance()).write(out, 'budget')
+            step()
         (out / 'budget.json').write_text(json.dumps(budget.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(budget.to_dict())
@@ -390,7 +402,7 @@ def cmd_budget(args) -> int:
     for n in budget.notes:
         print(n)
     if args.out:
-        print(f'report: {Path(args.out) / "budget.md"}')
+        print(f'report: {Path(args.out) / "budget.md"}, {Path(args.out) / "budget.html"}')
     return 0
 
 

@@ -423,29 +423,41 @@ def montecarlo_figure(mc, path) -> Path:
     return _save(fig, path)
 
 
-def montecarlo_markdown(mc, figure: str | None = None) -> str:
+def montecarlo_document(mc, figure: str | None = None, prov: dict | None = None) -> Document:
     st = mc.stats()
-    lines = [
-        f'# Monte Carlo: {mc.label}',
-        '',
-        f'{mc.n_ok} draws (seeds {mc.seeds[0]}..{mc.seeds[-1]}), {len(mc.failed)} failed; metric {mc.metric} (µm).',
-        '',
-        '| statistic | value (µm) | settles after (draws) |',
-        '|:---|---:|---:|',
-    ]
+    doc = Document(f'Monte Carlo: {mc.label}')
+    doc.paragraph(
+        f'{mc.n_ok} draws (seeds {mc.seeds[0]}..{mc.seeds[-1]}), {len(mc.failed)} failed; metric {mc.metric} (µm).'
+    )
+    if mc.tolerance_um is not None:
+        doc.paragraph(f'Draws within {mc.tolerance_um:g} µm: {mc.share_within() * 100:.1f} %.')
+    rows = []
     for name in ('median', 'p95', 'max', 'mean'):
         settle = mc.settled_at(name) if name != 'max' else None
-        lines.append(f'| {name} | {format_um(st[name])} | {settle if settle is not None else "n/a"} |')
-    lines += [
-        '',
+        rows.append([name, format_um(st[name]), str(settle) if settle is not None else 'n/a'])
+    doc.table(['statistic', 'value (µm)', 'settles after (draws)'], rows)
+    doc.paragraph(
         f'A statistic settles after n draws when, from n draws on, its running value stays within '
-        f'±{mc.settle_rel * 100:g} % of its value over all draws (the max never settles by definition).',
-    ]
-    if mc.tolerance_um is not None:
-        lines += ['', f'Draws within {mc.tolerance_um:g} µm: {mc.share_within() * 100:.1f} %.']
+        f'±{mc.settle_rel * 100:g} % of its value over all draws (the max never settles by definition).'
+    )
     if figure:
-        lines += ['', f'![monte carlo]({figure})']
-    return '\n'.join(lines) + '\n'
+        doc.figure(
+            figure,
+            f'Histogram of {mc.metric} over the {mc.n_ok} draws (left; the tolerance dashed) and the running '
+            'median, 95th percentile and max against the number of draws (right).',
+            alt='monte carlo',
+        )
+    _provenance(doc, prov)
+    return doc
+
+
+def montecarlo_markdown(mc, figure: str | None = None, prov: dict | None = None) -> str:
+    return montecarlo_document(mc, figure, prov).markdown()
+
+
+def _provenance(doc: Document, prov: dict | None) -> None:
+    if prov:
+        doc.heading('Provenance').table(['what', 'value'], [[k, v] for k, v in prov.items()], left=2)
 
 
 def feasibility_figure(fmap, path) -> Path:
@@ -472,23 +484,31 @@ def feasibility_figure(fmap, path) -> Path:
     return _save(fig, path)
 
 
-def feasibility_markdown(fmap, figure: str | None = None) -> str:
+def feasibility_document(fmap, figure: str | None = None, prov: dict | None = None) -> Document:
     headers = ['order'] + [f'T_p {tp:g} ms' for tp in fmap.cycles_ms]
     rows = [[order_label(o)] + [fmap.cell(o, tp).text() for tp in fmap.cycles_ms] for o in fmap.orders]
     lo, hi = fmap.feed_range
-    lines = [
-        f'# Feasibility map: {fmap.label}',
-        '',
+    doc = Document(f'Feasibility map: {fmap.label}')
+    doc.paragraph(
         f'Highest feedrate (m/min) at which {fmap.metric} stays within {fmap.tolerance_um:g} µm, by '
         f'bisection on [{lo:g}, {hi:g}] m/min to {fmap.resolution_m_min:g} m/min; "≥ {hi:g}" when even the '
         f'top of the range is within, "none" when even {lo:g} m/min is not. HSM from '
-        f'{HSM_MIN_FEED_M_MIN:g} m/min, UHSM {UHSM_FEED_M_MIN:g} m/min.',
-        '',
-        _md_table(headers, rows),
-    ]
+        f'{HSM_MIN_FEED_M_MIN:g} m/min, UHSM {UHSM_FEED_M_MIN:g} m/min.'
+    )
+    doc.table(headers, rows, left=2)
     if figure:
-        lines += [f'![feasibility map]({figure})']
-    return '\n'.join(lines) + '\n'
+        doc.figure(
+            figure,
+            f'Highest feedrate with {fmap.metric} ≤ {fmap.tolerance_um:g} µm against T_p, one line per order; '
+            f'HSM ({HSM_MIN_FEED_M_MIN:g} m/min) and UHSM ({UHSM_FEED_M_MIN:g} m/min) marked.',
+            alt='feasibility map',
+        )
+    _provenance(doc, prov)
+    return doc
+
+
+def feasibility_markdown(fmap, figure: str | None = None, prov: dict | None = None) -> str:
+    return feasibility_document(fmap, figure, prov).markdown()
 
 
 def budget_figure(budget, path) -> Path:
@@ -496,8 +516,10 @@ def budget_figure(budget, path) -> Path:
     ax = fig.subplots()
     names = [r.source for r in budget.rows]
     ax.barh(names, [r.finish_um for r in budget.rows], color='tab:blue')
-    ax.axvline(budget.all_on_um, color='tab:red', lw=1.0, label=f'all together {budget.all_on_um:.3f} µm')
-    ax.axvline(budget.all_off_um, color='0.3', ls='--', lw=0.8, label=f'none (kinematics) {budget.all_off_um:.3f} µm')
+    ax.axvline(budget.all_on_um, color='tab:red', lw=1.0, label=f'all together {format_um(budget.all_on_um)} µm')
+    ax.axvline(
+        budget.all_off_um, color='0.3', ls='--', lw=0.8, label=f'none (kinematics) {format_um(budget.all_off_um)} µm'
+    )
     ax.invert_yaxis()
     ax.set_xlabel(f'{budget.metric} with the source alone (µm)')
     ax.grid(True, axis='x', lw=0.3)
@@ -506,23 +528,33 @@ def budget_figure(budget, path) -> Path:
     return _save(fig, path)
 
 
-def budget_markdown(budget, figure: str | None = None) -> str:
+def budget_document(budget, figure: str | None = None, prov: dict | None = None) -> Document:
     rows = [
         [r.source, ', '.join(r.fields), format_um(r.finish_um), format_um(r.excess_um), f'{r.share * 100:.1f} %']
         for r in budget.rows
     ]
-    lines = [
-        f'# Error budget: {budget.label}',
-        '',
+    doc = Document(f'Error budget: {budget.label}')
+    doc.paragraph(
         f'{budget.metric} (µm) with each error source of §4.9 alone at its magnitude, with none and with all '
         f'({len(budget.seeds)} seed(s), median). Excess: above the kinematic floor (none). Share: the '
-        'excess over the sum of the excesses.',
-        '',
-        _md_table(['source', 'magnitudes', 'alone (µm)', 'excess (µm)', 'share'], rows),
+        'excess over the sum of the excesses.'
+    )
+    doc.table(['source', 'magnitudes', 'alone (µm)', 'excess (µm)', 'share'], rows, left=2)
+    doc.paragraph(
         f'None (kinematics only): {format_um(budget.all_off_um)} µm; all together: {format_um(budget.all_on_um)} µm; '
         f'sum of the excesses plus the floor: {format_um(budget.all_off_um + budget.excess_sum_um)} µm '
-        '(sources do not add: the finish is a max − min).',
-    ]
+        '(sources do not add: the finish is a max − min).'
+    )
     if figure:
-        lines += ['', f'![error budget]({figure})']
-    return '\n'.join(lines) + '\n'
+        doc.figure(
+            figure,
+            f'{budget.metric} with each error source alone (bars), with every source together and with none '
+            '(the kinematic floor) as vertical lines.',
+            alt='error budget',
+        )
+    _provenance(doc, prov)
+    return doc
+
+
+def budget_markdown(budget, figure: str | None = None, prov: dict | None = None) -> str:
+    return budget_document(budget, figure, prov).markdown()

@@ -113,7 +113,8 @@ def test_paper_shows_the_runs_then_the_figures_with_totals_and_json_stays_alone(
     runs = check_bar(err, 'paper study', total=10)
     assert runs[0] == (0, 10)  # the total before the first run ends (not 0/?)
     figures = list((tmp_path / 'figures').glob('*.png'))
-    assert len(figures) >= 5  # 6 when every case ran: 4 groups and 2 paths
+    assert len(figures) == 6 or code == 1  # 4 groups and 2 paths when every case ran
+    assert figures  # a group with one case that ran is still drawn
     check_bar(err, 'paper figures', total=len(figures))
     assert (tmp_path / 'report.html').stat().st_size > 0
 

@@ -241,16 +241,12 @@ def controller_text(ticks, report, profile, T_s_s: float, T_p_s: float) -> str:
     else:
         lines.append(f'  INFEASIBLE: {len(ticks.violations)} violation(s)')
         lines += ['    ' + v.describe() for v in ticks.violations]
+    peaks = []
     for name in ('leg_length_max', 'leg_length_min', 'leg_speed', 'leg_accel', 'leg_jerk'):
         m = MEASURES[name]
         mine = [p for p in ticks.peaks if p.measure == name]
-        worst = max(mine, key=lambda p: p.value if m.upper else -p.value).to_dict()
-        lim = f' (limit {worst["limit"]:.6g}, {worst["use_pct"]:.1f} %)' if worst['limit'] is not None else ''
-        label = 'max' if m.upper else 'min'
-        lines.append(
-            f'  {label} {m.what}: {worst["value"]:.6g} {m.unit}{lim}, {worst["channel"]}, t={worst["t_s"]:.4f} s, '
-            f'{worst["where"]}'
-        )
+        peaks.append((m, max(mine, key=lambda p: p.value if m.upper else -p.value).to_dict(), ''))
+    lines.append(_peak_table(peaks, indent='  ').rstrip('\n'))
     path_bad = [v for v in report.violations if v.measure not in LEG_DYNAMICS]
     verdict = 'FEASIBLE' if controlled_feasible(report, ticks) else 'INFEASIBLE'
     lines.append(
@@ -294,24 +290,45 @@ def text_report(report, task, machine, plan=None, programmed=None) -> str:
         lines += ['  ' + v.describe() for v in report.violations]
     if unchecked:
         lines.append('not checked (no limit in the machine file): ' + ', '.join(sorted(set(unchecked))))
-    lines.append('peaks along the task:')
     by_measure = {}
     for p in report.peaks:
         by_measure.setdefault(p.measure, []).append(p)
+    rows = []
     for name, peaks in by_measure.items():
         m = MEASURES[name]
         worst = max(peaks, key=lambda p: p.value if m.upper else -p.value)
-        d = worst.to_dict()
-        lim = f' (limit {d["limit"]:.6g}, {d["use_pct"]:.1f} %)' if d['limit'] is not None else ''
         per_leg = ''
         if name in ('leg_speed', 'leg_accel', 'leg_jerk') and len(peaks) == 6:
-            per_leg = '; per leg ' + ' '.join(f'{p.to_dict()["value"]:.4g}' for p in peaks)
-        label = 'min ' if not m.upper else 'max '
-        unit = f' {m.unit}' if m.unit else ''
-        lines.append(
-            f'  {label}{m.what}: {d["value"]:.6g}{unit}{lim}, {d["channel"]}, t={d["t_s"]:.4f} s, {d["where"]}{per_leg}'
-        )
+            per_leg = ' '.join(f'{p.to_dict()["value"]:.4g}' for p in peaks)
+        rows.append((m, worst.to_dict(), per_leg))
+    lines.append(_peak_table(rows, title='peaks along the task:').rstrip('\n'))
     return '\n'.join(lines)
+
+
+def _peak_table(peaks, *, title: str | None = None, indent: str = '') -> str:
+    """The peaks (MEASURES entry, Peak.to_dict(), per-leg values or '') as one table."""
+    from hexa_eval.report import render_table
+
+    rows = []
+    for m, d, per_leg in peaks:
+        rows.append(
+            [
+                f'{"max" if m.upper else "min"} {m.what}',
+                f'{d["value"]:.6g}',
+                m.unit or '',
+                '' if d['limit'] is None else f'{d["limit"]:.6g}',
+                '' if d['limit'] is None else f'{d["use_pct"]:.1f} %',
+                d['channel'],
+                f'{d["t_s"]:.4f}',
+                d['where'],
+                per_leg,
+            ]
+        )
+    headers = ['peak', 'value', 'unit', 'limit', 'use', 'where', 't (s)', 'segment', 'per leg']
+    if not any(r[-1] for r in rows):
+        headers, rows = headers[:-1], [r[:-1] for r in rows]
+    text = render_table(headers, rows, title=title)
+    return ''.join(indent + line + '\n' for line in text.splitlines())
 
 
 # ============================================================================ files

@@ -284,7 +284,8 @@ def conclusion(study: PaperStudy) -> tuple[str, list[str]]:
         finishes = [study.results[c].finish_um() for c in cases]
         worst = [x[1] for x in finishes if x is not None]
         what = 'finish' if len(study.seeds) == 1 else 'worst-seed finish'
-        spread = f' ({what} {format_um(min(worst))} to {format_um(max(worst))} µm)' if worst else ''
+        lo_hi = sorted({format_um(min(worst)), format_um(max(worst))}, key=float) if worst else []
+        spread = f' ({what} {" to ".join(lo_hi)} µm)' if worst else ''
         outside = [c for c in cases if study.within(c) is False]
         unknown = [c for c in cases if study.within(c) is None]
         where = ''
@@ -300,9 +301,11 @@ def conclusion(study: PaperStudy) -> tuple[str, list[str]]:
             hsm_all.append(f'{path} order {order_label(f.order)}')
         if f.uhsm:
             uhsm_all.append(f'{path} order {order_label(f.order)}')
+    failed = [c for c in ran if study.within(c) is None]
     headline = (
-        f'{len(within)} of {len(ran)} cases meet the {tol:g} µm tolerance on the surface finish. '
-        f'HSM ({HSM_FEED_M_MIN:g} m/min) at every T_p: {", ".join(hsm_all) or "none"}. '
+        f'{len(within)} of {len(ran)} cases meet the {tol:g} µm tolerance on the surface finish'
+        + (f' ({len(failed)} failed: their verdicts are unknown). ' if failed else '. ')
+        + f'HSM ({HSM_FEED_M_MIN:g} m/min) at every T_p: {", ".join(hsm_all) or "none"}. '
         f'UHSM ({UHSM_FEED_M_MIN:g} m/min): {", ".join(uhsm_all) or "none"}.'
     )
     return headline, lines

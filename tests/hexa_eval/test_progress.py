@@ -110,6 +110,7 @@ def test_paper_shows_the_runs_then_the_figures_with_totals_and_json_stays_alone(
     doc = json.loads(out.decode('utf-8'))
     assert len(doc['cases']) == 10 and doc['report'] == str(tmp_path / 'report.md')
     assert code == (0 if all(c['ok'] for c in doc['cases']) else 1)
+    check_bar(err, 'checking the task and machine', total=1)  # the seconds before the first run
     runs = check_bar(err, 'paper study', total=10)
     assert runs[0] == (0, 10)  # the total before the first run ends (not 0/?)
     figures = list((tmp_path / 'figures').glob('*.png'))

@@ -131,10 +131,13 @@ def _metric(name: str) -> str:
 
 
 def _check_run(config):
-    """Fail on a bad task, machine or setting before starting N runs that would all fail alike."""
+    """Fail on a bad task, machine or setting before starting N runs that would all fail alike.
+    Seconds (the CAM and the first exact FKP): counted on stderr, before any engine forks."""
     from hexa_eval.runner import prepare
 
-    prepare(config)
+    with counted('checking the task and machine', 1) as step:
+        prepare(config)
+        step()
 
 
 def _print_json(doc):

@@ -1,9 +1,12 @@
 """numpy <-> ROS messages, exact in both directions (float64 fields, integer-ns stamps).
 
-Units on the wire are the core's: millimetres, mm/s, radians (see docs/topics.md). Poses
-travel as quaternions computed by the plant core, exactly as the in-process runner
-stores them (hexa_eval.runner.Ticks.quaternion), so the graph and `hexa sim` evaluate
-identical floats.
+Units (REP 103): the messages carry metres, m/s, m/s^2 and radians (docs/topics.md); every
+function here takes and returns the core's millimetres, mm/s and mm/s^2, converted by
+hexa_common.units (mm_to_m out, m_to_mm in), as hexa_ros.wire does for the raw streams.
+JointState effort passes unchanged. Poses travel as quaternions computed by the plant core,
+exactly as the in-process runner stores them (hexa_eval.runner.Ticks.quaternion), so the
+graph and `hexa sim` evaluate identical floats (the runner rounds the positions through
+hexa_common.units.through_wire_mm where the graph sends them).
 """
 
 from __future__ import annotations
@@ -16,9 +19,20 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hexa_common.timegrid import NS_PER_S, ns_to_sec_nanosec, stamp_to_ns
+from hexa_common.units import m_to_mm, mm_to_m
 
 LEG_NAMES = tuple(f'leg_{i}' for i in range(1, 7))
-BASE_FRAME = 'hexa_base'
+#: The machine's fixed base frame (REP 103 names: base -> platform -> tool); the frame of the
+#: plant's tool pose and of the nominal path.
+BASE_FRAME = 'base'
+
+
+def _metres(a) -> list:
+    return mm_to_m(np.asarray(a, dtype=np.float64).ravel()).tolist()
+
+
+def _mm(values) -> np.ndarray:
+    return m_to_mm(np.asarray(values, dtype=np.float64))
 
 
 def time_msg(ns: int) -> TimeMsg:
@@ -37,32 +51,30 @@ def duration_msg(ns: int) -> DurationMsg:
 
 
 def joint_state(stamp_ns: int, names, position, velocity=None, effort=None) -> JointState:
+    """JointState of position (mm) and velocity (mm/s), sent in m and m/s; effort as given."""
     msg = JointState()
     msg.header.stamp = time_msg(stamp_ns)
     msg.name = list(names)
-    msg.position = np.asarray(position, dtype=np.float64).ravel().tolist()
+    msg.position = _metres(position)
     if velocity is not None:
-        msg.velocity = np.asarray(velocity, dtype=np.float64).ravel().tolist()
+        msg.velocity = _metres(velocity)
     if effort is not None:
         msg.effort = np.asarray(effort, dtype=np.float64).ravel().tolist()
     return msg
 
 
 def joint_state_arrays(msg: JointState) -> tuple[int, np.ndarray, np.ndarray]:
-    """(stamp ns, position (n,), velocity (n,) or empty)."""
-    return (
-        time_ns(msg.header.stamp),
-        np.asarray(msg.position, dtype=np.float64),
-        np.asarray(msg.velocity, dtype=np.float64),
-    )
+    """(stamp ns, position (n,) mm, velocity (n,) mm/s or empty)."""
+    return time_ns(msg.header.stamp), _mm(msg.position), _mm(msg.velocity)
 
 
 def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str = BASE_FRAME) -> PoseStamped:
-    """Tool pose; the plant computes the quaternion (hexa_plant.kinematics) as the runner does."""
+    """Tool pose, position_mm sent in metres; the plant computes the quaternion
+    (hexa_plant.kinematics) as the runner does."""
     msg = PoseStamped()
     msg.header.stamp = time_msg(stamp_ns)
     msg.header.frame_id = frame_id
-    p = np.asarray(position_mm, dtype=np.float64).reshape(3)
+    p = mm_to_m(np.asarray(position_mm, dtype=np.float64).reshape(3))
     msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
     q = np.asarray(quaternion_xyzw, dtype=np.float64).reshape(4)
     o = msg.pose.orientation
@@ -71,12 +83,13 @@ def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str = BA
 
 
 def pose_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:
-    """(stamp ns, position_mm (3,), quaternion x y z w (4,)) exactly as carried."""
+    """(stamp ns, position_mm (3,), quaternion x y z w (4,)): the carried metres in mm, the
+    quaternion exactly as carried."""
     p = msg.pose.position
     o = msg.pose.orientation
     return (
         time_ns(msg.header.stamp),
-        np.array([p.x, p.y, p.z], dtype=np.float64),
+        _mm([p.x, p.y, p.z]),
         np.array([o.x, o.y, o.z, o.w], dtype=np.float64),
     )
 
@@ -88,14 +101,14 @@ def quaternion_to_matrix(q_xyzw) -> np.ndarray:
 
 
 def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None) -> JointTrajectory:
-    """JointTrajectory with time_from_start in exact ns; arrays (m, n_joints)."""
+    """JointTrajectory with time_from_start in exact ns; arrays (m, n_joints) in mm, mm/s, mm/s^2,
+    sent in m, m/s, m/s^2."""
     msg = JointTrajectory()
     msg.header.stamp = time_msg(stamp_ns)
     msg.joint_names = list(names)
-    pos = np.asarray(position, dtype=np.float64)
-    pos = pos.reshape(len(times_ns), len(msg.joint_names))
-    vel = None if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(pos.shape)
-    acc = None if accel is None else np.asarray(accel, dtype=np.float64).reshape(pos.shape)
+    pos = mm_to_m(np.asarray(position, dtype=np.float64).reshape(len(times_ns), len(msg.joint_names)))
+    vel = None if velocity is None else mm_to_m(np.asarray(velocity, dtype=np.float64).reshape(pos.shape))
+    acc = None if accel is None else mm_to_m(np.asarray(accel, dtype=np.float64).reshape(pos.shape))
     points = []
     for j, t in enumerate(times_ns):
         pt = JointTrajectoryPoint()
@@ -111,7 +124,8 @@ def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=No
 
 
 def trajectory_arrays(msg: JointTrajectory) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(stamp ns, times ns (m,) int64, position (m,n), velocity (m,n), accel (m,n)); missing -> empty."""
+    """(stamp ns, times ns (m,) int64, position (m,n) mm, velocity (m,n) mm/s, accel (m,n) mm/s^2);
+    missing -> empty."""
     n = len(msg.joint_names)
     m = len(msg.points)
     times = np.array([time_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
@@ -120,7 +134,7 @@ def trajectory_arrays(msg: JointTrajectory) -> tuple[int, np.ndarray, np.ndarray
         rows = [getattr(p, attr) for p in msg.points]
         if m == 0 or any(len(r) != n for r in rows):
             return np.empty((0, n))
-        return np.array([np.asarray(r, dtype=np.float64) for r in rows]).reshape(m, n)
+        return _mm([np.asarray(r, dtype=np.float64) for r in rows]).reshape(m, n)
 
     return (time_ns(msg.header.stamp), times, stack('positions'), stack('velocities'), stack('accelerations'))
 

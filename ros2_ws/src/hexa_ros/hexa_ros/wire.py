@@ -8,6 +8,13 @@ decoded here, with struct, as exactly the standard types: any ROS 2 node reads t
 ordinary sensor_msgs/JointState, geometry_msgs/PoseStamped, trajectory_msgs/JointTrajectory
 and rosgraph_msgs/Clock, and any node's messages decode here.
 
+Units (REP 103): the messages carry metres, m/s and m/s^2 (JointState position and velocity,
+JointTrajectory positions, velocities and accelerations, the Pose's point), while every
+function here takes and returns the core's millimetres, mm/s and mm/s^2: the writers encode
+with hexa_common.units.mm_to_m, the readers decode with m_to_mm (each one IEEE operation per
+value, so mm -> m -> mm is hexa_common.units.through_wire_mm). JointState effort, quaternions,
+stamps and times pass unchanged.
+
 Format: OMG CDR (XCDR1, what rmw_fastrtps writes for ROS 2): a 4-byte encapsulation header
 (0x00 0x01 = little endian), then the fields in declaration order, each primitive aligned to
 its size counted from the end of the header; a string is a uint32 length that includes the
@@ -26,6 +33,7 @@ import struct
 import numpy as np
 
 from hexa_common.timegrid import NS_PER_S
+from hexa_common.units import MM_PER_M, mm_to_m
 from hexa_ros.exceptions import WireError
 
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -162,14 +170,24 @@ def _values(a) -> list:
     return np.asarray(a, dtype=float).ravel().tolist()
 
 
+def _metres(a) -> list:
+    """Core values (mm, mm/s, mm/s^2) as the floats on the wire (m, m/s, m/s^2)."""
+    return mm_to_m(np.asarray(a, dtype=float).ravel()).tolist()
+
+
+def _mm(values) -> tuple:
+    """Wire floats (m, m/s, m/s^2) of a tuple as core values (mm, ...): m_to_mm per value."""
+    return tuple([v * MM_PER_M for v in values])
+
+
 @functools.lru_cache(maxsize=LAYOUT_CACHE)
 def _joint_state_layout(frame_id: str, names: tuple, counts: tuple) -> _Layout:
     return _Layout(frame_id, names, [('seq', n) for n in counts])
 
 
 def joint_state(stamp_ns: int, names, position, velocity=(), effort=(), frame_id: str = '') -> bytes:
-    """sensor_msgs/JointState."""
-    pos, vel, eff = _values(position), _values(velocity), _values(effort)
+    """sensor_msgs/JointState; position mm and velocity mm/s go out in m and m/s, effort as given."""
+    pos, vel, eff = _metres(position), _metres(velocity), _values(effort)
     lay = _joint_state_layout(frame_id, tuple(names), (len(pos), len(vel), len(eff)))
     return (
         ENCAPSULATION_LE
@@ -181,8 +199,8 @@ def joint_state(stamp_ns: int, names, position, velocity=(), effort=(), frame_id
 class JointStateWriter:
     """joint_state() for one stream whose names and sequence lengths never change: the layout
     is looked up once, a message is one struct.pack of header, stamp and body (a servo
-    publishes one every tick). write(stamp_ns, values): values are the floats of position,
-    velocity, effort in a row."""
+    publishes one every tick). write(stamp_ns, values): values are the floats of position (mm),
+    velocity (mm/s), effort in a row; position and velocity go out in m and m/s."""
 
     __slots__ = ('_fixed', '_struct', '_counts', '_split')
 
@@ -199,8 +217,9 @@ class JointStateWriter:
         if len(values) != n:
             raise ValueError(f'JointStateWriter: {len(values)} values for sequences of {self._counts}')
         sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        metres = [v / MM_PER_M for v in values[:b]]  # mm_to_m of position and velocity
         return self._struct.pack(
-            ENCAPSULATION_LE, sec, nanosec, self._fixed, a, *values[:a], b - a, *values[a:b], n - b, *values[b:]
+            ENCAPSULATION_LE, sec, nanosec, self._fixed, a, *metres[:a], b - a, *metres[a:], n - b, *values[b:]
         )
 
 
@@ -214,9 +233,9 @@ def _pose_layout(frame_id: str) -> _Layout:
 
 
 def pose_stamped(stamp_ns: int, position_mm, quaternion_xyzw, frame_id: str) -> bytes:
-    """geometry_msgs/PoseStamped (Point x y z, Quaternion x y z w)."""
+    """geometry_msgs/PoseStamped (Point x y z in m from position_mm, Quaternion x y z w)."""
     lay = _pose_layout(frame_id)
-    p = np.asarray(position_mm, dtype=float).reshape(3).tolist()
+    p = mm_to_m(np.asarray(position_mm, dtype=float).reshape(3)).tolist()
     q = np.asarray(quaternion_xyzw, dtype=float).reshape(4).tolist()
     return ENCAPSULATION_LE + _stamp_bytes(stamp_ns) + lay.struct.pack(lay.fixed, *p, *q)
 
@@ -232,11 +251,15 @@ def _trajectory_layout(frame_id: str, names: tuple, m: int, rates: tuple) -> _La
 
 
 def trajectory(stamp_ns: int, names, times_ns, position, velocity=None, accel=None, frame_id: str = '') -> bytes:
-    """trajectory_msgs/JointTrajectory; arrays (m, n_joints), missing rates -> empty sequences."""
+    """trajectory_msgs/JointTrajectory; arrays (m, n_joints) in mm, mm/s, mm/s^2 (sent in m, m/s,
+    m/s^2), missing rates -> empty sequences."""
     names = tuple(names)
     m, n = len(times_ns), len(names)
-    rows = [np.asarray(position, dtype=float).reshape(m, n).tolist()]
-    rows += [None if a is None else np.asarray(a, dtype=float).reshape(m, n).tolist() for a in (velocity, accel)]
+
+    def metres(a):
+        return None if a is None else mm_to_m(np.asarray(a, dtype=float).reshape(m, n)).tolist()
+
+    rows = [metres(position), metres(velocity), metres(accel)]
     lay = _trajectory_layout(frame_id, names, m, (velocity is not None, accel is not None))
     args = [lay.fixed, m]
     for j in range(m):
@@ -366,14 +389,14 @@ _JOINT_STATES: dict = {}
 
 
 def read_joint_state(data):
-    """(stamp ns, names, position (n,), velocity (n,) or empty, effort) of a sensor_msgs/JointState."""
+    """(stamp ns, names, position (n,) mm, velocity (n,) mm/s or empty, effort) of a sensor_msgs/JointState."""
     stamp, names, pos, vel, eff = read_joint_state_values(data)
     return (stamp, list(names), np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eff, dtype=float))
 
 
 def read_joint_state_values(data):
     """read_joint_state() with tuples of floats instead of arrays (names a tuple): for the
-    per-tick callbacks that want a value or two, not arrays."""
+    per-tick callbacks that want a value or two, not arrays. Position mm, velocity mm/s."""
     return _joint_state_values(data)[1]
 
 
@@ -383,7 +406,7 @@ def _joint_state_values(data):
     data = bytes(data)
     lay, got = _fast(_JOINT_STATES, data)
     if lay is not None:
-        return lay, (_fast_stamp(data), lay.names, got[0], got[1], got[2])
+        return lay, (_fast_stamp(data), lay.names, _mm(got[0]), _mm(got[1]), got[2])
     r = _Reader(data, 'sensor_msgs/JointState')
     stamp = r.stamp()
     frame = r.string()
@@ -391,7 +414,7 @@ def _joint_state_values(data):
     pos, vel, eff = r.doubles(), r.doubles(), r.doubles()
     lay = _joint_state_layout(frame, names, (len(pos), len(vel), len(eff)))
     _learn(_JOINT_STATES, data, lambda: lay)
-    return lay, (stamp, names, pos, vel, eff)
+    return lay, (stamp, names, _mm(pos), _mm(vel), eff)
 
 
 class JointStateReader:
@@ -410,7 +433,7 @@ class JointStateReader:
             values = lay.match(data)
             if values is not None:
                 pos, vel, eff = lay.plan
-                return _fast_stamp(data), lay.names, values[pos], values[vel], values[eff]
+                return _fast_stamp(data), lay.names, _mm(values[pos]), _mm(values[vel]), values[eff]
         self._lay, out = _joint_state_values(data)  # a big-endian message never matches it
         return out
 
@@ -419,32 +442,32 @@ _POSES: dict = {}
 
 
 def read_pose_stamped(data):
-    """(stamp ns, frame_id, position (3,), quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
+    """(stamp ns, frame_id, position (3,) mm, quaternion x y z w (4,)) of a geometry_msgs/PoseStamped."""
     stamp, frame, values = read_pose_stamped_values(data)
     values = np.array(values, dtype=float)
     return stamp, frame, values[:3], values[3:]
 
 
 def read_pose_stamped_values(data):
-    """(stamp ns, frame_id, (x, y, z, qx, qy, qz, qw)): read_pose_stamped() without arrays."""
+    """(stamp ns, frame_id, (x, y, z, qx, qy, qz, qw)): read_pose_stamped() without arrays, x y z in mm."""
     data = bytes(data)
     lay, got = _fast(_POSES, data, raw=True)
     if got is not None:
-        return _fast_stamp(data), lay.frame_id, got[1:8]
+        return _fast_stamp(data), lay.frame_id, _mm(got[1:4]) + got[4:8]
     r = _Reader(data, 'geometry_msgs/PoseStamped')
     stamp = r.stamp()
     frame = r.string()
     values = r.doubles(7)
     _learn(_POSES, data, lambda: _pose_layout(frame))
-    return stamp, frame, values
+    return stamp, frame, _mm(values[:3]) + values[3:]
 
 
 _TRAJECTORIES: dict = {}
 
 
 def read_trajectory(data):
-    """(stamp ns, joint names, times ns (m,) int64, position (m,n), velocity, accel) of a
-    trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
+    """(stamp ns, joint names, times ns (m,) int64, position (m,n) mm, velocity mm/s, accel mm/s^2)
+    of a trajectory_msgs/JointTrajectory; a rate missing from any point -> (0, n) empty."""
     stamp, names, times, p, v, a = read_trajectory_values(data)
     m, n = len(times), len(names)
 
@@ -462,7 +485,7 @@ def read_trajectory_values(data):
     lay, got = _fast(_TRAJECTORIES, data, raw=True)
     if got is not None:
         p, v, a, times = (column(got) for column in lay.columns)
-        return _fast_stamp(data), lay.names, times, p, v, a
+        return _fast_stamp(data), lay.names, times, _mm(p), _mm(v), _mm(a)
     r = _Reader(data, 'trajectory_msgs/JointTrajectory')
     stamp = r.stamp()
     frame = r.string()
@@ -486,6 +509,6 @@ def read_trajectory_values(data):
         got_rows = rows[key]
         if not times or any(len(v) != n for v in got_rows):
             return ()
-        return tuple(x for row in got_rows for x in row)
+        return _mm(x for row in got_rows for x in row)
 
     return stamp, names, times, flat('p'), flat('v'), flat('a')

@@ -8,6 +8,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexa_cnc.servo import IdealServo, PidServo
+from hexa_common.units import through_wire_mm
 from hexa_eval.runner import (
     PidGains,
     SimConfig,
@@ -77,7 +78,9 @@ def test_deviation_from_nominal_and_from_theoretical_polyline_agree_within_chord
 
 def nodes_style(config):
     """What the node graph computes: follower block by block, one servo per axis, one plant
-    tick at a time seeded from the task at that tick, then the evaluator's evaluate()."""
+    tick at a time seeded from the task at that tick, then the evaluator's evaluate(). Every
+    value that crosses a process boundary is rounded as the wire rounds it (mm -> m -> mm)."""
+    wire = through_wire_mm
     prep = prepare(config)
     f = prep.follower
     seeds = path_seeds(prep)
@@ -88,24 +91,25 @@ def nodes_style(config):
         g = config.gains
         servos = [PidServo(1, config.T_s_s, g.kp_1_s, g.ki_1_s2, g.kd, g.kff) for _ in range(6)]
     rows = {k: [] for k in ('t', 'sp', 'c', 'cv', 'meas', 'samp', 'pos', 'q')}
-    measured = prep.table.length_mm[0].copy()
+    measured = wire(wire(prep.table.length_mm[0]))  # /setpoints to the plant, /joint_states at tick -1
     for k in range(f.n_blocks):
         t_blk, sp_blk, spv_blk = f.block(k)
+        sp_blk, spv_blk = wire(sp_blk), wire(spv_blk)  # axis_<i>/setpoint
         for u in range(f.n_per_block):
             cmds = [servos[i].step(sp_blk[u, i : i + 1], spv_blk[u, i : i + 1], measured[i : i + 1]) for i in range(6)]
-            c = np.array([x.position_mm[0] for x in cmds])
-            cv = np.array([x.velocity_mm_s[0] for x in cmds])
+            c = wire(np.array([x.position_mm[0] for x in cmds]))  # axis_<i>/command
+            cv = wire(np.array([x.velocity_mm_s[0] for x in cmds]))
             seed_p, seed_R = tracking_seeds(seeds, t_blk[u : u + 1])
             motion, located = plant.step(c, cv, seed_p, seed_R)
-            measured = motion.measured_mm[0]
+            measured = wire(motion.measured_mm[0])  # /joint_states
             for key, val in (
                 ('t', t_blk[u]),
                 ('sp', sp_blk[u]),
                 ('c', c),
                 ('cv', cv),
                 ('meas', measured),
-                ('samp', motion.sampled_mm[0]),
-                ('pos', located.position_mm[0]),
+                ('samp', wire(motion.sampled_mm[0])),  # /true_joint_states
+                ('pos', wire(located.position_mm[0])),  # /tool_pose
                 ('q', quaternions_from_matrices(located.R)[0]),
             ):
                 rows[key].append(val)
@@ -119,8 +123,8 @@ def test_tick_by_tick_node_style_equals_the_stacked_runner_bit_for_bit(servo):
     stacked = simulate(config)
     ticks, summary = nodes_style(config)
     assert_array_equal(ticks.t_s, stacked.ticks.t_s)
-    assert_array_equal(ticks.measured_mm, stacked.ticks.measured_mm)
-    assert_array_equal(ticks.position_mm, stacked.ticks.position_mm)
+    for name in ('setpoint_mm', 'command_mm', 'command_mm_s', 'measured_mm', 'sampled_mm', 'position_mm'):
+        assert_array_equal(getattr(ticks, name), getattr(stacked.ticks, name), err_msg=name)
     assert_array_equal(ticks.quaternion, stacked.ticks.quaternion)
     assert summary.to_dict() == stacked.summary.to_dict()
 

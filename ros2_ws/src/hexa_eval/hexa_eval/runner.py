@@ -14,6 +14,17 @@ Where nothing feeds back (ideal servo) the ticks are processed as stacks; the pl
 guarantees stack and tick-by-tick results are bit-identical. Poses leave the plant as
 quaternions, as they do in geometry_msgs/Pose, so the graph and this runner evaluate
 the very same numbers.
+
+Units: messages carry metres (REP 103), the core millimetres, so every length, speed or
+acceleration the graph sends to another process arrives rounded by mm -> m -> mm
+(hexa_common.units.through_wire_mm, ~1 value in 100 moves by an ulp). The runner rounds its
+values at exactly those seams, on the stacked arrays, so it computes on the graph's floats:
+the CAM's table (/setpoints: the follower's input, the plant's start lengths), the nominal
+path (/nominal_path: the plant's seeds), the set-point blocks (axis_<i>/setpoint: the servos'
+and the evaluator's input), the commands (axis_<i>/command: the plant's input), the
+measurements (/joint_states, the start lengths at tick -1 included: the servos' and the
+evaluator's input), the true lengths and the tool pose (the evaluator's input). What stays
+inside a process is not rounded: the plant locates the tool from its own true lengths.
 """
 
 from __future__ import annotations
@@ -32,6 +43,7 @@ from hexa_cnc.exceptions import ControllerAbort
 from hexa_cnc.servo import IdealServo
 from hexa_common.limits import check_fields
 from hexa_common.timegrid import seconds_to_ns, tick_time_s
+from hexa_common.units import through_wire_mm
 from hexa_eval.exceptions import MetricsError
 from hexa_eval.inputs import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS, InputError, check_allocation, cross_check
 from hexa_eval.metrics import Summary, SummaryAccumulator, TickErrors, summarize, tick_errors
@@ -215,7 +227,7 @@ def prepare(config: SimConfig) -> Prepared:
     # run's: the evaluator and hexa analyze take the paper profile's source for it.
     follower = setpoint_source(
         load_profile('paper') if profile.setpoints == 'external' else profile,
-        table=table,
+        table=received_table(table),
         task=task,
         machine=cam_machine,
         order=config.order,
@@ -228,6 +240,22 @@ def prepare(config: SimConfig) -> Prepared:
     if profile.setpoints != 'external':  # a refused servo parameter stops the run here, not at tick 0
         interface = command_interface(servo_law(profile, **law_inputs(config, 6)))
     return Prepared(config, task, machine, table, theoretical, follower, profile, interface)
+
+
+def received_table(table: SetpointTable) -> SetpointTable:
+    """The CAM's table as the path follower and the plant receive it (/setpoints, in metres)."""
+    return dataclasses.replace(
+        table,
+        length_mm=through_wire_mm(table.length_mm),
+        velocity_mm_s=through_wire_mm(table.velocity_mm_s),
+        accel_mm_s2=through_wire_mm(table.accel_mm_s2),
+    )
+
+
+def start_lengths(prep: 'Prepared') -> np.ndarray:
+    """The lengths the servos' first tick reads: the table's first row as the plant received
+    it, sent on /joint_states at tick -1 (two crossings of the wire)."""
+    return through_wire_mm(through_wire_mm(prep.table.length_mm[0]))
 
 
 def _arcs(task: Task) -> list[tuple[float, float]]:
@@ -261,7 +289,7 @@ def make_plant(prep: Prepared, seeds: PathSeeds) -> Plant:
         c.T_s_s,
         start_position_mm=start_p,
         start_R=start_R,
-        initial_lengths_mm=prep.table.length_mm[0],
+        initial_lengths_mm=through_wire_mm(prep.table.length_mm[0]),  # from /setpoints
         command_interface=prep.command_interface,
         axis=c.axis,
         fkp=c.fkp,
@@ -386,9 +414,9 @@ def tick_errors_of(prep: Prepared, ticks: Ticks) -> tuple[TickErrors, np.ndarray
 
 
 def path_seeds(prep: Prepared) -> PathSeeds:
-    """The plant's Newton seeds: the theoretical path as the cam node publishes it."""
+    """The plant's Newton seeds: the theoretical path as the plant receives it from the cam node."""
     th = prep.theoretical
-    return PathSeeds.from_path(th.t_s, th.position_mm, th.R)
+    return PathSeeds.from_path(th.t_s, through_wire_mm(th.position_mm), th.R)
 
 
 def tracking_seeds(seeds: PathSeeds, t_s):
@@ -420,10 +448,14 @@ def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=Non
     the last measured lengths, the controller's abort or None). No servo (ideal) passes the
     set-points through, the whole stack at once; a servo steps tick by tick on the previous tick's
     measurement. A ControllerAbort at a tick ends the stack there: the arrays hold the ticks before
-    it (the abort's tick is not commanded, as a CNC that trips stops commanding)."""
+    it (the abort's tick is not commanded, as a CNC that trips stops commanding).
+
+    Set-points and last come as the servos receive them; command and measured go out as their
+    receivers (the plant, the servos) read them (through_wire_mm), sampled as the plant has it."""
     if servo is None:
-        motion = plant.move(setpoint, setpoint_v)
-        return setpoint, setpoint_v, motion.measured_mm, motion.sampled_mm, last, None
+        command, command_v = through_wire_mm(setpoint), through_wire_mm(setpoint_v)  # the ideal servo's
+        motion = plant.move(command, command_v)
+        return command, command_v, through_wire_mm(motion.measured_mm), motion.sampled_mm, last, None
     n = setpoint.shape[0]
     command_mm, command_mm_s = np.empty((n, 6)), np.empty((n, 6))
     measured, sampled = np.empty((n, 6)), np.empty((n, 6))
@@ -438,9 +470,9 @@ def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=Non
             abort.tick = first_tick + j
             rows = slice(0, j)
             return command_mm[rows], command_mm_s[rows], measured[rows], sampled[rows], last, abort
-        command_mm[j], command_mm_s[j] = cmd.position_mm, cmd.velocity_mm_s
-        motion = plant.move(cmd.position_mm, cmd.velocity_mm_s)
-        measured[j], sampled[j] = motion.measured_mm[0], motion.sampled_mm[0]
+        command_mm[j], command_mm_s[j] = through_wire_mm(cmd.position_mm), through_wire_mm(cmd.velocity_mm_s)
+        motion = plant.move(command_mm[j], command_mm_s[j])
+        measured[j], sampled[j] = through_wire_mm(motion.measured_mm[0]), motion.sampled_mm[0]
         last = measured[j]
         if tick_progress:
             tick_progress(j)
@@ -464,7 +496,7 @@ def _setpoint_accel(source, k0: int, k1: int, servo):
     has them; None otherwise."""
     if servo is None or not servo.uses_acceleration or not hasattr(source, 'accelerations'):
         return None
-    return source.accelerations(k0, k1)
+    return through_wire_mm(source.accelerations(k0, k1))  # in the set-point blocks
 
 
 def _abort_time(abort: ControllerAbort | None, config: SimConfig, n_per_block: int) -> None:
@@ -481,10 +513,11 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
     f = prep.follower
     # Every block of the follower, concatenated (bit-identical to block(k) for each k), end point excluded.
     t_s, setpoint, setpoint_v = (a[: f.n_blocks * f.n_per_block] for a in f.trajectory())
+    setpoint, setpoint_v = through_wire_mm(setpoint), through_wire_mm(setpoint_v)  # the blocks as received
     seeds = path_seeds(prep)
     servo = make_servo(prep, 6)
     plant = make_plant(prep, seeds)
-    last = prep.table.length_mm[0].copy()  # the axes start at rest where the table starts
+    last = start_lengths(prep)  # the axes start at rest where the table starts
     tick_progress = None
     if progress and servo is not None:
 
@@ -502,10 +535,10 @@ def _simulate(config: SimConfig, progress=None) -> SimResult:
     if n:
         seed_p, seed_R = tracking_seeds(seeds, t_s)
         located = plant.locate(sampled, seed_p, seed_R)
-        position_mm, quaternion = located.position_mm, quaternions_from_matrices(located.R)
+        position_mm, quaternion = through_wire_mm(located.position_mm), quaternions_from_matrices(located.R)
     else:  # aborted at the first tick: nothing moved
         position_mm, quaternion = np.empty((0, 3)), np.empty((0, 4))
-    ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, sampled, position_mm, quaternion)
+    ticks = Ticks(t_s, setpoint, command_mm, command_mm_s, measured, through_wire_mm(sampled), position_mm, quaternion)
     errors, summary = evaluate_partial(prep, ticks) if abort else evaluate(prep, ticks)
     if progress:
         progress(f.n_blocks, f.n_blocks)
@@ -577,7 +610,7 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
     seeds = path_seeds(prep)
     servo = make_servo(prep, 6)
     plant = make_plant(prep, seeds)
-    last = prep.table.length_mm[0].copy()  # the axes start at rest where the table starts
+    last = start_lengths(prep)  # the axes start at rest where the table starts
     acc = SummaryAccumulator()
     abort = None
     following = np.zeros(6)
@@ -587,6 +620,7 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
     for k0 in range(0, f.n_blocks, STREAM_BLOCKS):
         k1 = min(k0 + STREAM_BLOCKS, f.n_blocks)
         t_s, setpoint, setpoint_v = f.blocks(k0, k1)
+        setpoint, setpoint_v = through_wire_mm(setpoint), through_wire_mm(setpoint_v)  # the blocks as received
         command_mm, command_mm_s, measured, sampled, last, abort = _servo_and_plant(
             servo, plant, setpoint, setpoint_v, last, None, _setpoint_accel(f, k0, k1, servo), k0 * f.n_per_block
         )
@@ -603,8 +637,8 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
             command_mm,
             command_mm_s,
             measured,
-            sampled,
-            located.position_mm,
+            through_wire_mm(sampled),
+            through_wire_mm(located.position_mm),
             quaternions_from_matrices(located.R),
         )
         following = np.maximum(following, np.abs(setpoint - measured).max(axis=0))

@@ -4,7 +4,7 @@ In the graph it replaces the path follower and the six servos: it runs the run's
 G-code (hexa_cam.gcode_writer), through a headless LinuxCNC configured for the believed machine
 (hexa_cnc.linuxcnc_real: genhexkins on its joints, its leg limits, servo period T_s) and publishes
 the six joint position commands of every LinuxCNC servo period on /hexa/axis_<i>/command, the
-servos' topics and wire format (sensor_msgs/JointState, one joint, position mm and velocity mm/s),
+servos' topics and wire format (sensor_msgs/JointState, one joint, position m and velocity m/s),
 stamped with LinuxCNC's servo time counted from the start of its motion: the last servo period at
 rest before LinuxCNC moves (its interpreter's and planner's start-up latency dropped, as the nominal
 task starts moving at t = 0) is tick 0, or tick `shift` when that period reached the node too late

@@ -4,6 +4,12 @@ bag alone, through the same evaluation the evaluator node and `hexa sim` use.
 
 Messages are stored as the serialized CDR bytes the middleware delivered, with the
 standard message definitions, so `ros2 bag info/play` and MCAP tools read the bag.
+
+The streams are decoded by hexa_ros.wire into the core's units (the messages carry metres,
+REP 103). A bag of another contract would decode into wrong numbers without an error (a bag
+from before metres holds millimetres: 1000 times too long), so the run's /hexa/config
+document names the contract version it was recorded under (config_document) and `hexa
+analyze` refuses a bag that names another one, or none.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from rosbags.typesys import Stores, get_typestore
 from hexa_eval.exceptions import BagError
 from hexa_eval.runner import SimResult
 from hexa_ros import wire
+from hexa_ros.topics import CONTRACT_VERSION
 
 BAG_VERSION = 9
 TYPESTORE = Stores.ROS2_KILTED
@@ -428,6 +435,32 @@ def _axis(topic: str) -> int:
     return int(topic.split('_')[1].split('/')[0])
 
 
+def config_document(config) -> dict:
+    """What the evaluator publishes on /hexa/config: the run's SimConfig and the version of the
+    topic contract (units included) its streams follow."""
+    return dict(config.to_dict(), contract_version=CONTRACT_VERSION)
+
+
+def config_of(path, doc: dict):
+    """The SimConfig of a /hexa/config document; BagError (one line) for a bag recorded under
+    another contract than the one hexa_ros.wire decodes."""
+    from hexa_eval.runner import SimConfig
+
+    doc = dict(doc) if isinstance(doc, dict) else doc
+    version = doc.pop('contract_version', None) if isinstance(doc, dict) else None
+    if version != CONTRACT_VERSION:
+        recorded = (
+            'names no topic contract (recorded by a hexa before bags named it: millimetres on the wire)'
+            if version is None
+            else f'was recorded under topic contract {version!r}'
+        )
+        raise BagError(
+            f'{path}: the bag {recorded}; this hexa reads contract {CONTRACT_VERSION} '
+            '(metres, docs/topics.md): record the run again'
+        )
+    return SimConfig.from_dict(doc)
+
+
 def _last_json(path, topic, stream: Stream | None = None):
     doc = None
     for _, _, msg in read_messages(path, {topic}, stream):
@@ -501,7 +534,7 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
     first (lock-step), and ``result.partial`` says how far the run got."""
     import time
 
-    from hexa_eval.runner import SimConfig, evaluate, evaluate_partial, prepare
+    from hexa_eval.runner import evaluate, evaluate_partial, prepare
 
     wall0 = time.perf_counter()
     stream = stream_of(path)
@@ -510,6 +543,7 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
     if config_doc is None:
         cut = f' (truncated: {stream.messages} complete messages)' if stream.truncated else ''
         raise BagError(f'{path}: no /hexa/config message (was the evaluator running?){cut}')
+    config = config_of(path, config_doc)  # before anything is decoded: the units must be these
     statuses = [d for d in docs['/hexa/status'] if isinstance(d, dict)]
     status = statuses[-1] if statuses else None
     finished = status is not None and status.get('state') == 'done' and not stream.truncated
@@ -517,7 +551,6 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
         state = None if status is None else status.get('state')
         cut = ' (the bag is truncated)' if stream.truncated else ''
         raise BagError(f'{path}: the run did not finish (last /hexa/status state: {state}){cut}')
-    config = SimConfig.from_dict(config_doc)
     prep = prepare(config)
     streams = TickStreams()
     try:

@@ -125,7 +125,8 @@ class AxisNode(Node):
     Lock-step: for tick k it needs, stamped for k, the set-point block covering k
     (/hexa/axis_<i>/setpoint) and the measurement the plant made after tick k-1
     (/hexa/joint_states stamped k-1); it then publishes command(k, ...) stamped k on
-    /hexa/axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks the end
+    /hexa/axis_<i>/command (position m, velocity m/s on the wire; command() works in mm and mm/s,
+    hexa_ros.wire converts). An empty set-point block marks the end
     of the path: finish() is called and an empty command answers it.
 
     A command() or finish() that raises hexa_common.exceptions.ControllerAbort (a following error,

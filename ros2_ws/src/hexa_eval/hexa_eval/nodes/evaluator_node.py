@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cam.feed_plan import FEED_PLAN_LIMIT
 from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS
-from hexa_eval.bag import RunResult, TickStreams, task_feed_m_min
+from hexa_eval.bag import RunResult, TickStreams, config_document, task_feed_m_min
 from hexa_eval.exceptions import BagError, MetricsError
 from hexa_eval.runner import SimConfig, _cut_path, _plan_report, evaluate, evaluate_partial, prepare
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
@@ -141,7 +141,7 @@ class Evaluator(Node):
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self._pub_config.publish(String(data=json.dumps(self.config.to_dict())))
+        self._pub_config.publish(String(data=json.dumps(config_document(self.config))))  # + contract version
         streams = [
             (PoseStamped, topics.TOOL_POSE),
             (JointState, topics.TRUE_JOINT_STATES),

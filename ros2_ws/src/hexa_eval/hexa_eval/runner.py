@@ -460,6 +460,7 @@ def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=Non
     command_mm, command_mm_s = np.empty((n, 6)), np.empty((n, 6))
     measured, sampled = np.empty((n, 6)), np.empty((n, 6))
     with_accel = setpoint_a is not None and servo.uses_acceleration
+    row = np.empty((2, 6))  # one tick's command: rounded in one call (this loop runs per tick)
     for j in range(n):
         try:
             if with_accel:
@@ -470,7 +471,8 @@ def _servo_and_plant(servo, plant, setpoint, setpoint_v, last, tick_progress=Non
             abort.tick = first_tick + j
             rows = slice(0, j)
             return command_mm[rows], command_mm_s[rows], measured[rows], sampled[rows], last, abort
-        command_mm[j], command_mm_s[j] = through_wire_mm(cmd.position_mm), through_wire_mm(cmd.velocity_mm_s)
+        row[0], row[1] = cmd.position_mm, cmd.velocity_mm_s
+        command_mm[j], command_mm_s[j] = through_wire_mm(row)
         motion = plant.move(command_mm[j], command_mm_s[j])
         measured[j], sampled[j] = through_wire_mm(motion.measured_mm[0]), motion.sampled_mm[0]
         last = measured[j]

@@ -77,7 +77,11 @@ def test_hexa_analyze_exits_2_with_one_line_on_an_old_bag(tmp_path):
     bag = write_bag(tmp_path / 'old', SimConfig().to_dict(), old_contract_pose())
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     proc = subprocess.run(
-        [sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(bag)], capture_output=True, text=True, env=env, timeout=120
+        [sys.executable, '-m', 'hexa_eval.cli', 'analyze', str(bag)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
     )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()

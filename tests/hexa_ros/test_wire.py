@@ -271,7 +271,10 @@ def test_the_wire_carries_metres_of_a_leg_a_tool_pose_and_a_set_point_block():
     pose = deserialize_message(wire.pose_stamped(0, [100.0, -20.0, 1150.0], [0, 0, 0, 1], 'base'), PoseStamped)
     point = pose.pose.position
     assert (point.x, point.y, point.z) == (0.1, -0.02, 1.15) and pose.pose.orientation.w == 1.0
-    block = deserialize_message(wire.trajectory(0, ['leg_2'], [0, 10**6], [[1000.0], [1001.0]], [[5.0], [6.0]], [[-40.0], [0.0]]), JointTrajectory)
+    block = deserialize_message(
+        wire.trajectory(0, ['leg_2'], [0, 10**6], [[1000.0], [1001.0]], [[5.0], [6.0]], [[-40.0], [0.0]]),
+        JointTrajectory,
+    )
     assert [list(p.positions) for p in block.points] == [[1.0], [1.001]]
     assert [list(p.velocities) for p in block.points] == [[0.005], [0.006]]
     assert [list(p.accelerations) for p in block.points] == [[-0.04], [0.0]]

@@ -52,6 +52,7 @@ def test_node_plan_puts_the_bridge_in_place_of_the_follower_and_the_servos(tmp_p
 @pytest.mark.skipif(WHY is not None, reason=f'LinuxCNC not installed: {WHY}')
 def test_paper_line_through_the_real_linuxcnc_in_the_graph(tmp_path):
     from hexa_cam.task import load_task
+    from hexa_common.units import m_to_mm
     from hexa_eval.bag import analyze_bag, read_messages
     from hexa_eval.graph.launcher import run_graph
     from hexa_plant.config import load_machine
@@ -86,8 +87,9 @@ def test_paper_line_through_the_real_linuxcnc_in_the_graph(tmp_path):
         stream = np.array([p.positions[0] for b in blocks for p in b.points])
         n_ticks = n_ticks or stream.size
         assert stream.size == n_ticks > 2000
-        assert abs(stream[0] - first[i - 1]) <= STREAM_TOL_MM
-        assert abs(stream[-1] - last[i - 1]) <= STREAM_TOL_MM
+        stream_mm = m_to_mm(stream)  # the messages carry metres (REP 103)
+        assert abs(stream_mm[0] - first[i - 1]) <= STREAM_TOL_MM
+        assert abs(stream_mm[-1] - last[i - 1]) <= STREAM_TOL_MM
         # every command the plant got is that stream's sample for its tick
         t0 = _stamp_ns(blocks[0])
         commands = sorted((m for _, _, m in read_messages(bag, {f'/hexa/axis_{i}/command'})), key=_stamp_ns)

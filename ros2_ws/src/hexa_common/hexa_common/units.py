@@ -29,5 +29,5 @@ def m_to_mm(y):
 
 
 def through_wire_mm(x):
-    """x (mm) as a receiver decodes it after a sender encoded it: m_to_mm(mm_to_m(x))."""
+    """The value of x (mm) a receiver decodes after a sender encoded it: m_to_mm(mm_to_m(x))."""
     return m_to_mm(mm_to_m(x))

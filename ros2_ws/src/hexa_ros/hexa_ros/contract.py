@@ -141,7 +141,7 @@ STREAMS = (
         'missed_cycles {servo_i: n}, plant_skipped, ticks_planned}',
     ),
     Stream(
-        topics.CONFIG, 'std_msgs/String', ('evaluator',), ('bag',), 'TABLE', 'once', 'JSON SimConfig + contract_version (for hexa analyze)'
+        topics.CONFIG, 'std_msgs/String', ('evaluator',), ('bag',), 'TABLE', 'once', 'JSON SimConfig (for hexa analyze)'
     ),
     Stream(
         topics.DIAGNOSTICS,

@@ -87,11 +87,7 @@ def pose_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:
     quaternion exactly as carried."""
     p = msg.pose.position
     o = msg.pose.orientation
-    return (
-        time_ns(msg.header.stamp),
-        _mm([p.x, p.y, p.z]),
-        np.array([o.x, o.y, o.z, o.w], dtype=np.float64),
-    )
+    return (time_ns(msg.header.stamp), _mm([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w], dtype=np.float64))
 
 
 def quaternion_to_matrix(q_xyzw) -> np.ndarray:

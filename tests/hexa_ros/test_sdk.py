@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
+from hexa_common.units import mm_to_m, through_wire_mm
 from hexa_ros import conversions, wire
 from hexa_ros.contract import axis_topic, streams_of
 from hexa_ros.exceptions import ParameterError
@@ -142,7 +143,10 @@ def test_hexa_servo_on_the_sdk_gives_pid_servos_bits(ros_context):
             _measure(node, k, float(measured[k + 1]))
         node.loop.fire(node.grid.stamp_ns(9))
         oracle = PidServo(1, 0.001, **gains)
-        want = [oracle.step_one(pos[k], vel[k], measured[k]) for k in range(10)]
+        # the law sees its inputs as they came through the wire (metres), and its command goes out so
+        wire_pos, wire_vel, wire_measured = (through_wire_mm(a) for a in (pos, vel, measured))
+        want = [oracle.step_one(wire_pos[k], wire_vel[k], wire_measured[k]) for k in range(10)]
+        want = [tuple(float(through_wire_mm(x)) for x in w) for w in want]
         got = [(c[2][0], c[3][0]) for c in _commands(node)]
         assert got == want  # bit for bit
         assert abs(want[3][1] - vel[3]) > 1e-3  # a law that acts: not the set-point velocity
@@ -167,15 +171,18 @@ def test_hexa_follower_on_the_sdk_publishes_path_follower_blocks_one_ahead(ros_c
         vel = np.outer(2 * t, np.arange(1, 7))
         acc = np.outer(np.full(6, 2.0), np.arange(1, 7))
         msg = JointTrajectory(joint_names=list(conversions.LEG_NAMES))
-        for j in range(6):
-            p = JointTrajectoryPoint(positions=list(pos[j]), velocities=list(vel[j]), accelerations=list(acc[j]))
+        for j in range(6):  # what the cam sends: metres
+            p = JointTrajectoryPoint(
+                positions=list(mm_to_m(pos[j])), velocities=list(mm_to_m(vel[j])), accelerations=list(mm_to_m(acc[j]))
+            )
             p.time_from_start.nanosec = 4_000_000 * j
             msg.points.append(p)
         node._on_table(msg)
         assert all(s.sent == [] for s in sinks.values())  # the timer has not fired for tick 0
         node.loop.fire(node.ticks.stamp_ns(0))
         assert [len(s.sent) for s in sinks.values()] == [2] * 6  # blocks 0 and 1
-        oracle = PathFollower(t, pos, vel, acc, 5, 0.004, 0.001, resolution_mm=1e-4)
+        wire_table = (through_wire_mm(a) for a in (pos, vel, acc))  # the table as the follower decodes it
+        oracle = PathFollower(t, *wire_table, 5, 0.004, 0.001, resolution_mm=1e-4)
         node.loop.fire(node.ticks.stamp_ns(4 * oracle.n_blocks))
         for i, sink in sinks.items():
             assert len(sink.sent) == oracle.n_blocks + 1  # and the end marker
@@ -183,7 +190,7 @@ def test_hexa_follower_on_the_sdk_publishes_path_follower_blocks_one_ahead(ros_c
                 stamp, names, times, p, v, a = wire.read_trajectory_values(data)
                 _, want_p, want_v = oracle.block(j)
                 assert stamp == node.ticks.stamp_ns(4 * j) and names == (f'leg_{i}',) and a == ()
-                assert p == tuple(want_p[:, i - 1]) and v == tuple(want_v[:, i - 1])
+                assert p == tuple(through_wire_mm(want_p[:, i - 1])) and v == tuple(through_wire_mm(want_v[:, i - 1]))
                 assert times == [u * 1_000_000 for u in range(4)]
             stamp, _, times, p, _, _ = wire.read_trajectory_values(sink.sent[-1])
             assert stamp == node.ticks.stamp_ns(4 * oracle.n_blocks) and times == [] and p == ()

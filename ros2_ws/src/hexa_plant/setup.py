@@ -20,5 +20,7 @@ setup(
         ' error and actuator models, and the plant node.'
     ),
     license='Apache-2.0',
-    entry_points={'console_scripts': ['plant = hexa_plant.plant_node:main']},
+    entry_points={
+        'console_scripts': ['plant = hexa_plant.plant_node:main', 'visualizer = hexa_plant.visualizer_node:main']
+    },
 )

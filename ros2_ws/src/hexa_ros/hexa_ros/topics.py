@@ -29,6 +29,14 @@ ABORT = '/hexa/abort'  # std_msgs/String JSON: a controller's abort of the run (
 ABORT_MARKER = 'abort'
 RECORDER_STATUS = '/hexa/recorder_status'  # std_msgs/String JSON (recorder)
 CLOCK = '/clock'  # rosgraph_msgs/Clock (plant, lock-step)
+MARKERS = 'markers'  # visualization_msgs/MarkerArray, the machine in metres, frame base (visualizer)
+
+
+def beside_tool_pose(name: str) -> str:
+    """A new relative topic (SEAM17 B) where the contract's others are: relative while TOOL_POSE is
+    relative, under TOOL_POSE's namespace (/hexa/) while the contract's names are absolute."""
+    head = TOOL_POSE.rpartition('/')[0]
+    return f'{head}/{name}' if head else name
 
 
 def axis_setpoint(i: int) -> str:

@@ -71,6 +71,7 @@ def cmd_run(args) -> int:
                 progress=progress,
                 stop_flag=stop,
                 executor=args.executor,
+                viz=not args.no_viz,
             )
     finally:
         for s, handler in previous.items():
@@ -134,6 +135,9 @@ def register(subparsers) -> None:
         choices=('events', 'single', 'multi'),
         default=None,
         help='rclpy executor every node spins on (default events; $HEXA_EXECUTOR)',
+    )
+    p.add_argument(
+        '--no-viz', action='store_true', help='leave out the visualizer (the machine as markers for a 3-D view)'
     )
     p.set_defaults(func=cmd_run)
 

@@ -87,6 +87,7 @@ def run_graph(
     on_started=None,
     executor: str | None = None,
     fkp_batch: str = 'block',
+    viz: bool = True,
 ):
     """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
@@ -95,7 +96,8 @@ def run_graph(
     evaluator's summary with tick times only (errors None, other per-tick arrays NaN).
     stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
     on_started({node: pid}) is called once every process has been started; executor
-    ('events' or 'single', see hexa_ros.runtime) is what every node spins on.
+    ('events' or 'single', see hexa_ros.runtime) is what every node spins on; viz: run the
+    visualizer (the machine as markers, hexa_plant.visualizer_node).
     """
     from hexa_ros.runtime import executor_kind
 
@@ -119,6 +121,7 @@ def run_graph(
             replace=replace,
             fkp_batch=fkp_batch,
             shared_servo_input=composed and serial_executor(executor),
+            viz=viz,
         )
         files = {s.name: write_params(work, s) for s in specs}
         if composed:

@@ -59,6 +59,7 @@ class NodeSpec:
         from hexa_eval.nodes.evaluator_node import Evaluator
         from hexa_eval.nodes.recorder_node import Recorder
         from hexa_plant.plant_node import PlantNode
+        from hexa_plant.visualizer_node import Visualizer
 
         table = {
             ('hexa_cam', 'cam'): Cam,
@@ -68,6 +69,7 @@ class NodeSpec:
             ('hexa_plant', 'plant'): PlantNode,
             ('hexa_eval', 'evaluator'): Evaluator,
             ('hexa_eval', 'recorder'): Recorder,
+            ('hexa_plant', 'visualizer'): Visualizer,
         }
         found = table.get((self.package, self.executable))
         return found if found is not None else load_node_class(self.package, self.executable)
@@ -187,10 +189,12 @@ def node_plan(
     replace: dict[str, str] | None = None,
     fkp_batch: str = 'block',
     shared_servo_input: bool = False,
+    viz: bool = True,
 ) -> list[NodeSpec]:
     """The run's nodes with their parameters (what the generated YAML files hold); the
     recorder only when there is a bag to write. shared_servo_input: the servos read
-    /hexa/joint_states through one subscription (composed, hexa_ros.fanout)."""
+    /hexa/joint_states through one subscription (composed, hexa_ros.fanout). viz: the visualizer
+    (an observer of the tool poses; the plant does not wait for it)."""
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
@@ -335,6 +339,21 @@ def node_plan(
             {**no_clock, **flatten_config(c.replace(controller_machine=None, controller=controller))},
         )
     )
+    if viz:  # the true machine the plant moves: its machine, seed and configuration errors
+        specs.append(
+            NodeSpec(
+                'visualizer',
+                'hexa_plant',
+                'visualizer',
+                {
+                    **no_clock,
+                    'machine': c.machine,
+                    'seed': c.seed,
+                    'errors.oa_max_mm': float(e.oa_max_mm),
+                    'errors.cb_max_mm': float(e.cb_max_mm),
+                },
+            )
+        )
     if bag_dir is not None:
         specs.append(
             NodeSpec(
@@ -347,7 +366,7 @@ def node_plan(
                     # no servos with a real LinuxCNC: no set-point readers, no abort writer
                     'required': [
                         t
-                        for t in recorded_topics(mode)
+                        for t in recorded_topics(mode) + ([topics.beside_tool_pose(topics.MARKERS)] if viz else [])
                         if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
                     ],
                 },

@@ -22,6 +22,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from hexa_eval.bag import BagWriter
+from hexa_eval.bag_tf import LIVE_TOPICS, PoseFrames
 from hexa_ros import qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
 from hexa_ros.params import ParamSpec, declare_all
@@ -71,6 +72,7 @@ class Recorder(Node):
         self._seen_at_scan = 0
         self._quiet_scans = 0
         self._summary_seen = False
+        self._frames = PoseFrames()  # the bag's /tf from the tool poses (hexa_eval.bag_tf), at close
         self._status_pub = self.create_publisher(String, topics.RECORDER_STATUS, qos.STATUS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, SCAN_PERIOD_S, self._scan, clock=steady)
@@ -81,6 +83,8 @@ class Recorder(Node):
         return self.writer.closed
 
     def _wanted(self, name: str) -> bool:
+        if name in LIVE_TOPICS:  # a live frame tree (a real ROS install's visualizer) is recorded as is
+            return True
         return name not in IGNORED and name != topics.RECORDER_STATUS and name.startswith(self.prefixes)
 
     def _scan(self) -> None:
@@ -112,6 +116,7 @@ class Recorder(Node):
         batch.sort(key=lambda sample: sample[0])
         for received_ns, topic, data in batch:
             self.writer.write(topic, received_ns, data)
+            self._frames.record(topic, received_ns, data)
             if topic == topics.SUMMARY:
                 self._summary_seen = True
         self._received += len(batch)
@@ -120,6 +125,7 @@ class Recorder(Node):
     def close(self) -> None:
         if self.closed:
             return
+        self._frames.write(self.writer)
         self.writer.close()
         doc = {'state': 'closed', 'path': str(self.writer.path), 'counts': dict(self.writer.counts)}
         self._status_pub.publish(String(data=json.dumps(doc)))

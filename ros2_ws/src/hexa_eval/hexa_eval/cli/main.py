@@ -14,7 +14,7 @@ import os
 import sys
 
 from hexa_common.exceptions import EXIT_USAGE, HexaError
-from hexa_eval.cli import calibration, check, compare, demo, graph, kinematics, simulate, studies
+from hexa_eval.cli import calibration, check, compare, demo, graph, kinematics, simulate, studies, view
 from hexa_eval.cli.options import option_labels
 
 
@@ -30,7 +30,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 #: Every group of subcommands, in the order `hexa --help` lists them.
-COMMAND_GROUPS = (kinematics, simulate, compare, demo, graph, studies, calibration, check)
+COMMAND_GROUPS = (kinematics, simulate, compare, demo, graph, view, studies, calibration, check)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -45,7 +45,7 @@ def test_every_parameter_the_launcher_passes_is_declared_by_its_node(tmp_path):
     declared = {exe.split('/')[1]: {s.name for s in specs} for _, exe, specs in contract.node_params()}
     for mode in ('lockstep', 'realtime'):
         plan = node_plan(SimConfig(task=SHORT_LINE, servo='pid'), mode=mode, bag_dir=tmp_path / 'bag')
-        assert len(plan) == 11
+        assert len(plan) == 12  # 10 nodes, the recorder, the visualizer
         for spec in plan:
             passed = set(spec.params) - {'use_sim_time'}  # rclpy's own
             assert passed <= declared[spec.executable], (spec.name, passed - declared[spec.executable])

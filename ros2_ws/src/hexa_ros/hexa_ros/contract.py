@@ -118,6 +118,18 @@ STREAMS = (
         'parameter fkp_batch:=tick sends each with its tick',
     ),
     Stream(
+        topics.beside_tool_pose(topics.MARKERS),
+        'visualization_msgs/MarkerArray',
+        ('visualizer',),
+        ('bag', 'a 3-D view'),
+        'CONTROL',
+        'rate_hz of sim time (25)',
+        'the true machine at one tool pose per 1/rate_hz, metres, frame base (frame_prefix), stamp k: legs '
+        '(cylinders, ns legs, ids 1-6), base_plate and platform_plate (closed line strips through the joints), '
+        'joints (sphere list), tool (id 0 spindle from the plate centre, id 1 the tool point). The bag also '
+        'gets /tf (base -> platform per tool pose) and /tf_static (platform -> tool) from the recorder',
+    ),
+    Stream(
         topics.CLOCK,
         'rosgraph_msgs/Clock',
         ('plant',),

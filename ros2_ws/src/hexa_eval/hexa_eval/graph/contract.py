@@ -83,7 +83,7 @@ def node_params() -> list[tuple[str, str, list]]:
     from hexa_cam import cam_node
     from hexa_cnc import path_follower_node, servo_node
     from hexa_eval.nodes import evaluator_node, recorder_node
-    from hexa_plant import plant_node
+    from hexa_plant import plant_node, visualizer_node
 
     return [
         ('cam', 'hexa_cam/cam', list(cam_node.PARAMS)),
@@ -92,6 +92,7 @@ def node_params() -> list[tuple[str, str, list]]:
         ('plant', 'hexa_plant/plant', list(plant_node.PARAMS)),
         ('evaluator', 'hexa_eval/evaluator', list(evaluator_node.config_specs())),
         ('recorder', 'hexa_eval/recorder', list(recorder_node.PARAMS)),
+        ('visualizer', 'hexa_plant/visualizer', list(visualizer_node.PARAMS)),
     ]
 
 

@@ -158,10 +158,10 @@ def load_node_class(package: str, executable: str):
     )
 
 
-def recorded_topics(mode: str) -> list[str]:
+def recorded_topics(mode: str, viz: bool = True) -> list[str]:
     """Every stream of a run, which the recorder must have subscribed before it closes the bag:
     in a short run the recorder can otherwise close before it has discovered a servo's command
-    publisher (seen: two of six command topics absent from a bag)."""
+    publisher (seen: two of six command topics absent from a bag). viz: the visualizer's markers."""
     per_axis = [t for i in topics.AXES for t in (topics.axis_setpoint(i), topics.axis_command(i))]
     return (
         [
@@ -178,6 +178,7 @@ def recorded_topics(mode: str) -> list[str]:
         ]
         + per_axis
         + ([topics.CLOCK] if mode == 'lockstep' else [])
+        + ([topics.beside_tool_pose(topics.MARKERS)] if viz else [])
     )
 
 
@@ -366,7 +367,7 @@ def node_plan(
                     # no servos with a real LinuxCNC: no set-point readers, no abort writer
                     'required': [
                         t
-                        for t in recorded_topics(mode) + ([topics.beside_tool_pose(topics.MARKERS)] if viz else [])
+                        for t in recorded_topics(mode, viz)
                         if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
                     ],
                 },

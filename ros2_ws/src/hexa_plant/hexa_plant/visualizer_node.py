@@ -18,9 +18,12 @@ The bag gets ``/tf`` from the recorder either way (hexa_eval.bag_tf).
 
 from __future__ import annotations
 
+import math
+import struct
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -34,8 +37,10 @@ from hexa_plant import visualization as vis
 from hexa_plant.config import load_machine
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_plant.errors import ErrorDraws
+from hexa_plant.exceptions import MachineError
 from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
+from hexa_ros.exceptions import ParameterError
 from hexa_ros.params import ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 from hexa_ros.timers import create_timer
@@ -164,11 +169,99 @@ class MarkerBuilder:
         return MarkerArray(markers=self.markers)
 
 
+class MarkerWriter:
+    """MarkerBuilder's arrays as serialized CDR, written by patching the bytes of one template.
+
+    Converting a MarkerArray of eleven markers from Python to C costs rclpy ~2 ms (per field checks),
+    and only its doubles and stamps change from frame to frame, always at the same byte offsets (the
+    shape is fixed: six legs, 7 + 7 outline points, 12 joints). The template is serialized once with a
+    distinct sentinel in every changing field, the sentinels' offsets are found in the bytes (each
+    must occur exactly once), and a frame is the template with its values written there.
+    tests/hexa_plant/test_visualizer_node.py holds the bytes equal to rclpy's serialization."""
+
+    def __init__(self, builder: MarkerBuilder, scene: vis.Scene):
+        from rclpy.serialization import serialize_message
+
+        self.builder = builder
+        n_doubles = self._n_doubles(scene)
+        sentinels = [math.ldexp(1.0 + (i + 1) / 4096.0, 900) for i in range(n_doubles)]
+        secs = [2_000_000_000 - i for i in range(len(builder.markers))]
+        nsecs = [999_000_000 + i for i in range(len(builder.markers))]
+        template = bytes(serialize_message(self._fill(builder.build(0, scene, 0), sentinels, secs, nsecs)))
+        self._doubles = np.array([self._offset(template, struct.pack('<d', v)) for v in sentinels])
+        self._sec = np.array([self._offset(template, struct.pack('<i', v)) for v in secs])
+        self._nsec = np.array([self._offset(template, struct.pack('<I', v)) for v in nsecs])
+        self._template = np.frombuffer(template, dtype=np.uint8).copy()
+        self._double_bytes = (self._doubles[:, None] + np.arange(8)).ravel()
+        self._int_bytes = (np.concatenate([self._sec, self._nsec])[:, None] + np.arange(4)).ravel()
+        self.builder.build(0, scene, 0)  # the builder's markers back to real values
+
+    @staticmethod
+    def _offset(data: bytes, pattern: bytes) -> int:
+        at = data.find(pattern)
+        if at < 0 or data.find(pattern, at + 1) >= 0:
+            raise RuntimeError('visualizer: a marker field is not at one fixed place in the serialized array')
+        return at
+
+    def _n_doubles(self, scene) -> int:
+        return len(self.values(scene, 0))
+
+    def values(self, scene: vis.Scene, j: int) -> np.ndarray:
+        """The changing doubles of pose j, in the order _fill() sets them."""
+        centre, quat, length = vis.cylinders(scene.legs_m[j])
+        c, q, n = vis.cylinders(scene.tool_m[j])
+        return np.concatenate(
+            [
+                np.column_stack([centre, quat, length]).ravel(),
+                scene.platform_outline_m[j].ravel(),
+                scene.legs_m[j].reshape(-1),
+                c,
+                q,
+                [n],
+                scene.tool_m[j, 1],
+            ]
+        )
+
+    def _fill(self, array: MarkerArray, values, secs, nsecs) -> MarkerArray:
+        """The array with values (in values()' order) and stamps set: the template's sentinels."""
+        it = iter(values)
+        for m in self.builder.legs:
+            p, o = m.pose.position, m.pose.orientation
+            p.x, p.y, p.z, o.x, o.y, o.z, o.w, m.scale.z = (next(it) for _ in range(8))
+        for pt in list(self.builder.platform_plate.points) + list(self.builder.joints.points):
+            pt.x, pt.y, pt.z = next(it), next(it), next(it)
+        sp = self.builder.spindle
+        p, o = sp.pose.position, sp.pose.orientation
+        p.x, p.y, p.z, o.x, o.y, o.z, o.w, sp.scale.z = (next(it) for _ in range(8))
+        tip = self.builder.tip.pose.position
+        tip.x, tip.y, tip.z = next(it), next(it), next(it)
+        for m, sec, nsec in zip(self.builder.markers, secs, nsecs):
+            m.header.stamp = Time(sec=sec, nanosec=nsec)  # its own (build() shares one among the markers)
+        return array
+
+    def write(self, stamp_ns: int, scene: vis.Scene, j: int) -> bytes:
+        """The serialized MarkerArray of pose j of scene, stamped stamp_ns."""
+        sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+        out = self._template.copy()
+        out[self._double_bytes] = np.ascontiguousarray(self.values(scene, j), dtype='<f8').view(np.uint8)
+        k = len(self._sec)
+        ints = np.concatenate(
+            [np.full(k, sec, dtype='<i4').view(np.uint8), np.full(k, nsec, dtype='<u4').view(np.uint8)]
+        )
+        out[self._int_bytes] = ints
+        return out.tobytes()
+
+
 class Visualizer(Node):
     def __init__(self, **kwargs):
         super().__init__('visualizer', **kwargs)
         p = declare_all(self, PARAMS)
-        self.nominal, self.machine = true_machine(p['machine'], p['seed'], p['errors.oa_max_mm'], p['errors.cb_max_mm'])
+        try:
+            self.nominal, self.machine = true_machine(
+                p['machine'], p['seed'], p['errors.oa_max_mm'], p['errors.cb_max_mm']
+            )
+        except MachineError as exc:  # one line naming the node and the parameter (hexa_ros.runtime.node_main)
+            raise ParameterError(f'{self.get_name()}: machine={p["machine"]!r}: {exc.one_line()}') from None
         self.prefix = p['frame_prefix']
         self.frames = {name: self.prefix + name for name in (vis.BASE, vis.PLATFORM, vis.TOOL)}
         # the frames are the nominal plate's (a definition, not a measurement), the legs the true machine's
@@ -176,6 +269,7 @@ class Visualizer(Node):
         self.period_ns = max(1, seconds_to_ns(1.0 / p['rate_hz']))
         self._origin = self._last_bucket = None
         self._markers = MarkerBuilder(self.machine, self.frames[vis.BASE])
+        self._writer = None  # MarkerWriter, from the first scene (its shape fixes the byte offsets)
         self._pub = self.create_publisher(MarkerArray, topics.beside_tool_pose(topics.MARKERS), MARKERS_QOS)
         self._tf = self._tf_static = None
         if TFMessage is not None:
@@ -205,9 +299,13 @@ class Visualizer(Node):
             return 0
         values = np.asarray(values, dtype=float)[keep]
         scene = vis.scene(self.machine, values[:, :3], values[:, 3:], centre_mm=self.centre_mm)
+        if self._writer is None:  # once: not a frame's cost
+            setup = time.perf_counter()
+            self._writer = MarkerWriter(self._markers, scene)
+            t0 += time.perf_counter() - setup
         for j, k in enumerate(keep):
             stamp = int(stamps_ns[k])
-            self._pub.publish(self._markers.build(stamp, scene, j))
+            self._pub.publish(self._writer.write(stamp, scene, j))
             if self._tf is not None:
                 self._publish_tf(stamp, scene, j)
         self.published += keep.size

@@ -127,7 +127,7 @@ def test_ament_index_resolves_every_executable():
 
 def test_lockstep_node_processes_run_sched_batch(process_run):
     *_, pids, policies = process_run
-    assert set(policies) == set(pids) and len(pids) == 11  # 10 nodes + the recorder
+    assert set(policies) == set(pids) and len(pids) == 12  # 10 nodes + the recorder + the visualizer
     assert set(policies.values()) == {os.SCHED_BATCH}
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the launcher keeps its own
 
@@ -145,6 +145,8 @@ def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
         assert counts[f'/hexa/axis_{i}/setpoint'] == n_blocks + 1
     for topic in ('/hexa/setpoints', '/hexa/task', '/hexa/nominal_path', '/hexa/config', '/hexa/summary'):
         assert counts[topic] == 1, topic
+    # the visualizer's frames at 25 Hz of sim time (ticks 0, 40, 80, 120), the frames of every pose
+    assert counts['/hexa/markers'] == 4 and counts['/tf'] == n and counts['/tf_static'] == 1
     poses = stamps(bag, '/hexa/tool_pose')
     assert sorted(poses) == poses and len(set(np.diff(poses))) == 1 and np.diff(poses)[0] == 1_000_000
     for topic in ('/hexa/true_joint_states', '/hexa/joint_states', '/hexa/axis_3/command'):
@@ -155,6 +157,39 @@ def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
     assert again.summary.to_dict() == result.summary.to_dict()  # hexa analyze == evaluator, exactly
     assert_same_ticks(again, result)
     assert live_pids(pids.values()) == []
+
+
+def test_the_machine_drawn_in_the_bag_has_the_plants_true_leg_lengths(process_run):
+    from hexa_eval.machine_view import decode_frame, read_frames
+
+    _, bag, _, _ = process_run
+    true = {}
+    for _, _, data in read_raw(bag, {'/hexa/true_joint_states'}):
+        stamp, _, position, _, _ = wire.read_joint_state_values(data)
+        true[stamp] = np.array(position)
+    frames = read_frames(bag)
+    assert [frames.tick_of(s) for s in frames.stamps] == [0, 40, 80, 120]
+    for stamp in frames.stamps:
+        frame = decode_frame(frames.markers[int(stamp)])
+        assert frame.frame_id == 'base'
+        lengths_m = np.linalg.norm(frame.legs_m[:, 1] - frame.legs_m[:, 0], axis=1)
+        # the pose is the FKP of these lengths (one Newton step a tick): nanometres apart, in metres
+        assert np.max(np.abs(lengths_m - true[int(stamp)] / 1000.0)) < 1e-8
+    from hexa_plant.visualization import frame_prefix_of
+
+    tf = [m.transforms[0] for _, _, m in read_messages(bag, {'/tf'})]
+    parent = tf[0].header.frame_id  # the tool pose's frame, its prefix on the children
+    assert {(t.header.frame_id, t.child_frame_id) for t in tf} == {(parent, frame_prefix_of(parent) + 'platform')}
+    assert [t.header.stamp.sec * 10**9 + t.header.stamp.nanosec for t in tf] == stamps(bag, '/hexa/tool_pose')
+
+
+def test_without_the_visualizer_the_run_is_the_same_and_the_bag_has_no_markers(composed_run, short, tmp_path):
+    bag = tmp_path / 'bag'
+    plain = run_graph(short, composed=True, bag_dir=bag, viz=False)
+    assert plain.summary.to_dict() == composed_run[0].summary.to_dict()  # an observer: nothing changes
+    counts = message_counts(bag)
+    assert '/hexa/markers' not in counts and counts['/tf'] == plain.summary.n_ticks  # /tf: from the poses
+    assert 'visualizer' not in {s.name for s in node_plan(short, mode='lockstep', bag_dir=bag, viz=False)}
 
 
 def test_multi_process_composed_and_hexa_sim_are_bit_identical(process_run, composed_run, sim):
@@ -260,7 +295,7 @@ def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
             assert proc.poll() is None, proc.communicate()
         assert seen.get('state') == 'running', seen
         nodes = children_of(proc.pid)
-        assert len(nodes) == 11  # cam .. recorder, each a process
+        assert len(nodes) == 12  # cam .. recorder and the visualizer, each a process
         proc.send_signal(signal.SIGINT)  # what Ctrl-C does
         out, errs = proc.communicate(timeout=30)
     finally:

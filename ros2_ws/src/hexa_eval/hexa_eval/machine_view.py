@@ -62,7 +62,7 @@ class BagFrames:
 
 def read_frames(path) -> BagFrames:
     """The markers and the run's grid, task and config of the bag at path (one pass over it)."""
-    from hexa_eval.bag import read_raw, stream_of, typestore
+    from hexa_eval.bag import message_counts, read_raw, stream_of, typestore
 
     path = Path(path)
     stream = stream_of(path)
@@ -77,7 +77,10 @@ def read_frames(path) -> BagFrames:
             return None
         return doc if isinstance(doc, dict) else None
 
-    for topic, _, data in read_raw(path, stream=stream):
+    wanted = None  # only the topics it draws from, when the bag's index names them (a cut bag has none)
+    if not stream.truncated:
+        wanted = {t for t in message_counts(path) if _name(t) in ('markers', 'task', 'config', 'status')}
+    for topic, _, data in read_raw(path, wanted, stream=stream):
         name = _name(topic)
         if name == 'markers':
             stamp = _markers_stamp(store, data)

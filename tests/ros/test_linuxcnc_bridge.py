@@ -33,7 +33,7 @@ def test_node_plan_puts_the_bridge_in_place_of_the_follower_and_the_servos(tmp_p
     base = SimConfig(task='paper-line', machine='paper', controller_machine='compact', servo='pid')
     real = dataclasses.replace(base, controller='linuxcnc-real')
     specs = {s.name: s for s in node_plan(real, mode='realtime', bag_dir=tmp_path / 'bag')}
-    assert list(specs) == ['cam', 'linuxcnc_bridge', 'plant', 'evaluator', 'recorder']
+    assert list(specs) == ['cam', 'linuxcnc_bridge', 'plant', 'evaluator', 'visualizer', 'recorder']
     bridge = specs['linuxcnc_bridge']
     assert (bridge.package, bridge.executable) == ('hexa_cnc', 'linuxcnc_bridge')
     assert bridge.params['machine'] == 'compact'  # the believed machine
@@ -46,7 +46,8 @@ def test_node_plan_puts_the_bridge_in_place_of_the_follower_and_the_servos(tmp_p
     # every other controller: the plan as before, node for node
     paper = node_plan(base, mode='realtime', bag_dir=tmp_path / 'bag')
     assert [s.name for s in paper][:3] == ['cam', 'path_follower', 'servo_1']
-    assert paper[-3].params['servo'] == 'pid' and paper[-3].params['expected_readers'] == 6 + 1 + 1
+    plant = next(s for s in paper if s.name == 'plant')
+    assert plant.params['servo'] == 'pid' and plant.params['expected_readers'] == 6 + 1 + 1
 
 
 @pytest.mark.skipif(WHY is not None, reason=f'LinuxCNC not installed: {WHY}')

@@ -20,9 +20,10 @@ def _node_params():
     from hexa_cam import cam_node
     from hexa_cnc import path_follower_node, servo_node
     from hexa_eval.nodes import evaluator_node, recorder_node
-    from hexa_plant import plant_node
+    from hexa_plant import plant_node, visualizer_node
 
     return {
+        'visualizer': visualizer_node.PARAMS,
         'plant': plant_node.PARAMS,
         'cam': cam_node.PARAMS,
         'path_follower': path_follower_node.PARAMS,
@@ -55,12 +56,14 @@ EXPECTED = {
     'servo': [('', ('servo', 'T_p_s', 'T_s_s', 'controller')), ('', GAIN_LIMITS)],
     'evaluator': [('', None), ('errors', None), ('gains', None), ('axis', None), ('', {'feed_plan': FEED_PLAN_LIMIT})],
     'recorder': [],
+    'visualizer': [('', ('machine', 'seed')), ('errors', ('oa_max_mm', 'cb_max_mm'))],
 }
 #: The nodes' own numeric parameters, which are no configuration field (and so have no row).
 NODE_OWN = {
     'plant': {'expected_readers', 'expected_observers', 'watchdog_s'},
     'servo': {'axis', 'contract_version'},
     'path_follower': {'contract_version'},
+    'visualizer': {'rate_hz'},
 }
 
 

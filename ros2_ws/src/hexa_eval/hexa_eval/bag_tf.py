@@ -112,21 +112,43 @@ class PoseFrames:
         platform, tool = prefix + PLATFORM, prefix + TOOL
         t_m, q = to_platform.translation_m.tolist(), to_platform.quaternion.tolist()
         out = [(TF_STATIC, self._log_ns[0], message(self._stamp_ns[0], platform, tool, *_row(to_tool, 0)))]
+        order = np.argsort(np.frombuffer(self._log_ns, dtype=np.int64), kind='stable')  # a topic's log times rise
         out += [
-            (TF, log, message(stamp, self.frame_id, platform, t_m[j], q[j]))
-            for j, (log, stamp) in enumerate(zip(self._log_ns, self._stamp_ns))
+            (TF, self._log_ns[j], message(self._stamp_ns[j], self.frame_id, platform, t_m[j], q[j]))
+            for j in order.tolist()
         ]
         return out
 
     def write(self, writer) -> int:
-        """Add the derived frames to a hexa_eval.bag.BagWriter still open; how many messages."""
+        """Add the derived frames to a hexa_eval.bag.BagWriter still open (the recorder's close_writers);
+        how many messages. Offered QoS as tf2's publishers offer it, so `ros2 bag play` republishes
+        /tf_static latched."""
         out = self.messages()
         if out:
-            writer.add_topic(TF, TF_TYPE)
-            writer.add_topic(TF_STATIC, TF_TYPE)
+            writer.add_topic(TF, TF_TYPE, [tf_qos(static=False)])
+            writer.add_topic(TF_STATIC, TF_TYPE, [tf_qos(static=True)])
         for topic, log_ns, data in out:
             writer.write(topic, log_ns, data)
         return len(out)
+
+
+def tf_qos(static: bool):
+    """rosbag2's record of tf2's publisher QoS: /tf reliable volatile keep-last 100, /tf_static
+    reliable transient_local keep-last 1; no deadline, lifespan or lease (rmw's infinite)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    infinite = QosTime(9223372036, 854775807)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        1 if static else 100,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL if static else QosDurability.VOLATILE,
+        infinite,
+        infinite,
+        QosLiveliness.AUTOMATIC,
+        infinite,
+        False,
+    )
 
 
 def _row(transforms, j: int):

@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from hexa_eval.bag import BagWriter, typestore
+from hexa_eval.bag_tf import LIVE_TOPICS, PoseFrames
 from hexa_eval.nodes.recording import Timeline, contract_qos_names, is_stamped, offered_qos
 from hexa_ros import qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
@@ -88,6 +89,8 @@ class Recorder(Node):
         self._seen_at_scan = 0
         self._quiet_scans = 0
         self._summary_seen = False
+        self._frames = PoseFrames()  # the bag's /tf from the tool poses (hexa_eval.bag_tf), at close
+        self.close_writers.append(self._frames.write)
         self._status_pub = self.create_publisher(String, topics.RECORDER_STATUS, qos.STATUS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, SCAN_PERIOD_S, self._scan, clock=steady)
@@ -98,6 +101,8 @@ class Recorder(Node):
         return self.writer.closed
 
     def _wanted(self, name: str) -> bool:
+        if name in LIVE_TOPICS:  # a live frame tree (a real ROS install's visualizer) is recorded as is
+            return True
         return name not in IGNORED and name != topics.RECORDER_STATUS and name.startswith(self.prefixes)
 
     def _scan(self) -> None:
@@ -138,6 +143,7 @@ class Recorder(Node):
             log_ns = timeline.log_time(topic, data, received_ns)
             if timeline.admit(topic, log_ns, data):
                 self.writer.write(topic, log_ns, data)
+            self._frames.record(topic, log_ns, data)
             if topic == topics.SUMMARY:
                 self._summary_seen = True
         self._received += len(batch)

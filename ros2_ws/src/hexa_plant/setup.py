@@ -23,5 +23,7 @@ setup(
     ),
     license='Apache-2.0',
     license_files=['LICENSE'],
-    entry_points={'console_scripts': ['plant = hexa_plant.plant_node:main']},
+    entry_points={
+        'console_scripts': ['plant = hexa_plant.plant_node:main', 'visualizer = hexa_plant.visualizer_node:main']
+    },
 )

@@ -108,3 +108,12 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/evaluator.yaml
+- node:
+    pkg: hexa_plant
+    exec: visualizer
+    name: visualizer
+    namespace: $(var namespace)
+    output: screen
+    ros_args: --log-level $(var log_level)
+    param:
+    - from: $(var config_dir)/visualizer.yaml

@@ -74,6 +74,7 @@ def cmd_run(args) -> int:
                 stop_flag=stop,
                 executor=args.executor,
                 keep_dir=args.keep,
+                viz=not args.no_viz,
             )
     finally:
         for s, handler in previous.items():
@@ -146,6 +147,9 @@ def register(subparsers) -> None:
         choices=('events', 'single', 'multi'),
         default=None,
         help='rclpy executor every node spins on (default events; $HEXA_EXECUTOR)',
+    )
+    p.add_argument(
+        '--no-viz', action='store_true', help='leave out the visualizer (the machine as markers for a 3-D view)'
     )
     p.set_defaults(func=cmd_run)
 

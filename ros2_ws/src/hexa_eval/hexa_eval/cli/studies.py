@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from hexa_eval.cli.options import add_controller_option, add_sim_options, check_dir, sim_config
-from hexa_eval.cli.progress import progress_bar
+from hexa_eval.cli.progress import counted, progress_bar
 from hexa_eval.exceptions import UsageError
 
 #: Exit code of a study whose runs did not all succeed (each failure's reason is on stderr).
@@ -131,10 +131,13 @@ def _metric(name: str) -> str:
 
 
 def _check_run(config):
-    """Fail on a bad task, machine or setting before starting N runs that would all fail alike."""
+    """Fail on a bad task, machine or setting before starting N runs that would all fail alike.
+    Seconds (the CAM and the first exact FKP): counted on stderr, before any engine forks."""
     from hexa_eval.runner import prepare
 
-    prepare(config)
+    with counted('checking the task and machine', 1) as step:
+        prepare(config)
+        step()
 
 
 def _print_json(doc):
@@ -190,7 +193,10 @@ def cmd_paper(args) -> int:
             )
         report = None
         if args.out:
-            report = write_paper_report(study, Path(args.out), engine=engine)
+            from hexa_eval.report import provenance
+
+            with progress_bar('paper figures') as progress:
+                report = write_paper_report(study, Path(args.out), engine=engine, progress=progress, prov=provenance())
     failures = [f'{r.case.label}: {e}' for r in study.results.values() for e in r.errors]
     if args.json:
         doc = study.to_dict()
@@ -206,14 +212,14 @@ def cmd_paper(args) -> int:
         f'in {study.wall_s:.1f} s on {study.engine}'
     )
     if report:
-        print(f'report: {report}')
+        print(f'report: {report}, {report.with_suffix(".html")}')
     return _report_failures('paper', failures)
 
 
 # -- sweep ---------------------------------------------------------------------------------------
 def cmd_sweep(args) -> int:
     from hexa_eval.studies.spec import load_spec
-    from hexa_eval.studies.summary import summary_markdown
+    from hexa_eval.studies.summary import summary_text
     from hexa_eval.studies.sweep import run_sweep
 
     spec = load_spec(args.spec)
@@ -239,7 +245,7 @@ def cmd_sweep(args) -> int:
     if args.json:
         _print_json(doc)
         return _report_failures('sweep', failures)
-    print(summary_markdown(outcome.summary), end='')
+    print(summary_text(outcome.summary), end='')
     print(
         f'\n{outcome.n_executed} run(s) now ({outcome.n_failed} failed), {outcome.n_skipped} already in the table; '
         f'{"complete" if outcome.complete else "incomplete: run the same command again to resume"}.'
@@ -250,8 +256,9 @@ def cmd_sweep(args) -> int:
 
 # -- montecarlo ----------------------------------------------------------------------------------
 def cmd_montecarlo(args) -> int:
+    from hexa_eval.report import provenance
     from hexa_eval.studies.montecarlo import monte_carlo
-    from hexa_eval.studies.paper_report import montecarlo_figure, montecarlo_markdown
+    from hexa_eval.studies.paper_report import montecarlo_document, montecarlo_figure
 
     config = sim_config(args).replace(tolerance_um=args.tolerance)
     metric = _metric(args.metric)
@@ -264,24 +271,36 @@ def cmd_montecarlo(args) -> int:
         )
     figure = None
     if args.out:
-        figure = montecarlo_figure(mc, Path(args.out) / 'montecarlo.png')
-        (Path(args.out) / 'montecarlo.md').write_text(montecarlo_markdown(mc, figure.name))
+        with counted('monte carlo figure and report', 2) as step:
+            figure = montecarlo_figure(mc, Path(args.out) / 'montecarlo.png')
+            step()
+            montecarlo_document(mc, figure.name, provenance()).write(args.out, 'montecarlo')
+            step()
         (Path(args.out) / 'montecarlo.json').write_text(json.dumps(mc.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(mc.to_dict())
         return 0
+    from hexa_eval.report import format_um, render_table
+
     st = mc.stats()
-    print(f'monte carlo of {metric}: {mc.label}')
-    print(f'{mc.n_ok} draws ok, {len(mc.failed)} failed (seeds {mc.seeds[0]}..{mc.seeds[-1]})')
+    rows = []
     for name in ('median', 'p95', 'max', 'mean', 'min', 'std'):
         settle = mc.settled_at(name) if name in ('median', 'p95', 'mean') else None
-        note = f'   settles after {settle} draws (±{mc.settle_rel * 100:g} %)' if settle else ''
-        print(f'  {name:>6}: {st[name]:10.3f} µm{note}')
-    print(f'  within {config.tolerance_um:g} µm: {mc.share_within() * 100:.1f} % of the draws')
+        rows.append([name, format_um(st[name]), '' if settle is None else str(settle)])
+    print(
+        render_table(
+            ['statistic', f'{metric} (µm)', f'settles after (draws, ±{mc.settle_rel * 100:g} %)'],
+            rows,
+            title=f'monte carlo of {metric}: {mc.label}; {mc.n_ok} draws ok, {len(mc.failed)} failed '
+            f'(seeds {mc.seeds[0]}..{mc.seeds[-1]})',
+        ),
+        end='',
+    )
+    print(f'within {config.tolerance_um:g} µm: {mc.share_within() * 100:.1f} % of the draws')
     for seed, err in mc.failed[:5]:
-        print(f'  failed: seed {seed}: {err}')
+        print(f'failed: seed {seed}: {err}')
     if figure:
-        print(f'report: {Path(args.out) / "montecarlo.md"}')
+        print(f'report: {Path(args.out) / "montecarlo.md"}, {Path(args.out) / "montecarlo.html"}')
     return 0
 
 
@@ -292,8 +311,9 @@ MAX_BISECTION_STEPS_SPAN = 2.0**40
 # -- feasibility ---------------------------------------------------------------------------------
 def cmd_feasibility(args) -> int:
     from hexa_eval.inputs import SIM_LIMITS
+    from hexa_eval.report import provenance
     from hexa_eval.studies.feasibility import feasibility_map
-    from hexa_eval.studies.paper_report import feasibility_figure, feasibility_markdown
+    from hexa_eval.studies.paper_report import feasibility_document, feasibility_figure
 
     tp_ms = SIM_LIMITS['T_p_s'].scaled(1e3, 'ms')
     for tp in args.tps:
@@ -340,8 +360,11 @@ def cmd_feasibility(args) -> int:
         )
     if args.out:
         out = Path(args.out)
-        fig = feasibility_figure(fmap, out / 'feasibility.png')
-        (out / 'feasibility.md').write_text(feasibility_markdown(fmap, fig.name))
+        with counted('feasibility figure and report', 2) as step:
+            fig = feasibility_figure(fmap, out / 'feasibility.png')
+            step()
+            feasibility_document(fmap, fig.name, provenance()).write(out, 'feasibility')
+            step()
         (out / 'feasibility.json').write_text(json.dumps(fmap.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(fmap.to_dict())
@@ -349,14 +372,15 @@ def cmd_feasibility(args) -> int:
     print(fmap.table_text(), end='')
     print(f'{fmap.runs} runs')
     if args.out:
-        print(f'report: {Path(args.out) / "feasibility.md"}')
+        print(f'report: {Path(args.out) / "feasibility.md"}, {Path(args.out) / "feasibility.html"}')
     return 0
 
 
 # -- budget --------------------------------------------------------------------------------------
 def cmd_budget(args) -> int:
+    from hexa_eval.report import provenance
     from hexa_eval.studies.budget import error_budget
-    from hexa_eval.studies.paper_report import budget_figure, budget_markdown
+    from hexa_eval.studies.paper_report import budget_document, budget_figure
 
     config = sim_config(args)
     if not config.errors.enabled():
@@ -368,8 +392,11 @@ def cmd_budget(args) -> int:
         budget = error_budget(config, engine=engine, seeds=seeds, metric=_metric(args.metric), progress=progress)
     if args.out:
         out = Path(args.out)
-        fig = budget_figure(budget, out / 'budget.png')
-        (out / 'budget.md').write_text(budget_markdown(budget, fig.name))
+        with counted('budget figure and report', 2) as step:
+            fig = budget_figure(budget, out / 'budget.png')
+            step()
+            budget_document(budget, fig.name, provenance()).write(out, 'budget')
+            step()
         (out / 'budget.json').write_text(json.dumps(budget.to_dict(), indent=2) + '\n')
     if args.json:
         _print_json(budget.to_dict())
@@ -378,7 +405,7 @@ def cmd_budget(args) -> int:
     for n in budget.notes:
         print(n)
     if args.out:
-        print(f'report: {Path(args.out) / "budget.md"}')
+        print(f'report: {Path(args.out) / "budget.md"}, {Path(args.out) / "budget.html"}')
     return 0
 
 

@@ -88,6 +88,7 @@ def run_graph(
     executor: str | None = None,
     fkp_batch: str = 'block',
     keep_dir=None,
+    viz: bool = True,
 ):
     """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
@@ -96,9 +97,10 @@ def run_graph(
     evaluator's summary with tick times only (errors None, other per-tick arrays NaN).
     stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
     on_started({node: pid}) is called once every process has been started; executor
-    ('events' or 'single', see hexa_ros.runtime) is what every node spins on. keep_dir (an
-    existing directory): the generated parameter files <node>.yaml and the node logs logs/<node>.log
-    go there and stay (otherwise into a temporary directory, removed at the end).
+    ('events' or 'single', see hexa_ros.runtime) is what every node spins on; viz: run the
+    visualizer (the machine as markers, hexa_plant.visualizer_node). keep_dir (an existing
+    directory): the generated parameter files <node>.yaml and the node logs logs/<node>.log go
+    there and stay (otherwise into a temporary directory, removed at the end).
     """
     from hexa_ros.runtime import executor_kind
 
@@ -122,6 +124,7 @@ def run_graph(
             replace=replace,
             fkp_batch=fkp_batch,
             shared_servo_input=composed and serial_executor(executor),
+            viz=viz,
         )
         files = {s.name: write_params(work, s) for s in specs}
         if composed:

@@ -59,6 +59,7 @@ class NodeSpec:
         from hexa_eval.nodes.evaluator_node import Evaluator
         from hexa_eval.nodes.recorder_node import Recorder
         from hexa_plant.plant_node import PlantNode
+        from hexa_plant.visualizer_node import Visualizer
 
         table = {
             ('hexa_cam', 'cam'): Cam,
@@ -68,6 +69,7 @@ class NodeSpec:
             ('hexa_plant', 'plant'): PlantNode,
             ('hexa_eval', 'evaluator'): Evaluator,
             ('hexa_eval', 'recorder'): Recorder,
+            ('hexa_plant', 'visualizer'): Visualizer,
         }
         found = table.get((self.package, self.executable))
         return found if found is not None else load_node_class(self.package, self.executable)
@@ -156,10 +158,10 @@ def load_node_class(package: str, executable: str):
     )
 
 
-def recorded_topics(mode: str) -> list[str]:
+def recorded_topics(mode: str, viz: bool = True) -> list[str]:
     """Every stream of a run, which the recorder must have subscribed before it closes the bag:
     in a short run the recorder can otherwise close before it has discovered a servo's command
-    publisher (seen: two of six command topics absent from a bag)."""
+    publisher (seen: two of six command topics absent from a bag). viz: the visualizer's markers."""
     per_axis = [t for i in topics.AXES for t in (topics.axis_setpoint(i), topics.axis_command(i))]
     return (
         [
@@ -176,6 +178,7 @@ def recorded_topics(mode: str) -> list[str]:
         ]
         + per_axis
         + ([topics.CLOCK] if mode == 'lockstep' else [])
+        + ([topics.beside_tool_pose(topics.MARKERS)] if viz else [])
     )
 
 
@@ -187,10 +190,12 @@ def node_plan(
     replace: dict[str, str] | None = None,
     fkp_batch: str = 'block',
     shared_servo_input: bool = False,
+    viz: bool = True,
 ) -> list[NodeSpec]:
     """The run's nodes with their parameters (what the generated YAML files hold); the
     recorder only when there is a bag to write. shared_servo_input: the servos read
-    /hexa/joint_states through one subscription (composed, hexa_ros.fanout)."""
+    /hexa/joint_states through one subscription (composed, hexa_ros.fanout). viz: the visualizer
+    (an observer of the tool poses; the plant does not wait for it)."""
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
@@ -335,6 +340,21 @@ def node_plan(
             {**no_clock, **flatten_config(c.replace(controller_machine=None, controller=controller))},
         )
     )
+    if viz:  # the true machine the plant moves: its machine, seed and configuration errors
+        specs.append(
+            NodeSpec(
+                'visualizer',
+                'hexa_plant',
+                'visualizer',
+                {
+                    **no_clock,
+                    'machine': c.machine,
+                    'seed': c.seed,
+                    'errors.oa_max_mm': float(e.oa_max_mm),
+                    'errors.cb_max_mm': float(e.cb_max_mm),
+                },
+            )
+        )
     if bag_dir is not None:
         specs.append(
             NodeSpec(
@@ -343,11 +363,12 @@ def node_plan(
                 'recorder',
                 {
                     'bag_dir': str(bag_dir),
+                    'mode': mode,  # log times: sim time in lock-step, reception time in realtime
                     # linuxcnc-real: no follower, so no set-point block streams
                     # no servos with a real LinuxCNC: no set-point readers, no abort writer
                     'required': [
                         t
-                        for t in recorded_topics(mode)
+                        for t in recorded_topics(mode, viz)
                         if not (real and (t.endswith('/setpoint') or t == topics.ABORT))
                     ],
                 },

@@ -1,0 +1,10 @@
+# Generated from hexa_eval.graph.plan by `make docs` (python -m hexa_eval.graph.launch_file ros2_ws/src/hexa_eval):
+# do not edit; tests/hexa_eval/test_launch_file.py fails when it differs from the plan.
+# hexa_plant/visualizer as node visualizer
+/**:
+  ros__parameters:
+    errors.cb_max_mm: 0.01
+    errors.oa_max_mm: 0.01
+    machine: paper
+    seed: 0
+    use_sim_time: false

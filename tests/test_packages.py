@@ -37,6 +37,7 @@ IMPORT_KEYS = {
     'scipy': 'python3-scipy',
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
+    'mpl_toolkits': 'python3-matplotlib',  # matplotlib's own (mplot3d)
     'rich': 'python3-rich',
     'numba': 'python3-numba',
     'hypothesis': 'python3-hypothesis',

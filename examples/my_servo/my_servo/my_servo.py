@@ -2,7 +2,9 @@
 
 The hexa node SDK (hexa_ros.sdk.AxisNode) speaks the graph's contract (docs/topics.md): the
 clock, the lock-step barrier, the stamps, the QoS, the parameters the launcher passes (axis,
-T_p_s, T_s_s, mode, the gains kp_1_s, ki_1_s2, kd, kff, ...). What is left is the law.
+tp_s, ts_s, mode, the gains kp_1_s, ki_1_s2, kd, kff, ...: ROS names in SI units, which
+self.params holds as the core's fields and units, T_p_s, T_s_s, ...; hexa_ros.params). What is
+left is the law.
 
 The law is hexa's built-in PidServo (hexa_cnc.servo) written out, so that this servo gives the
 same bits as `--servo pid`. Tick k (period T_s), e_k = r_k - y_k (set-point minus measured):
@@ -27,6 +29,7 @@ from hexa_ros.sdk import AxisNode, run
 class MyServo(AxisNode):
     # AxisNode.PARAMS declares every parameter the launcher passes a servo; a servo of your own
     # adds its own rows: PARAMS = AxisNode.PARAMS + [ParamSpec('my_gain', 1.0, 'what it does')].
+    # `my_servo --help` lists them; the node is named servo_<axis> (AxisNode.NODE_NAME).
     PARAMS = AxisNode.PARAMS
 
     def setup(self) -> None:

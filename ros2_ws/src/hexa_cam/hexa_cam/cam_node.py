@@ -35,7 +35,7 @@ PARAMS = [
     ParamSpec.of('interpreter', SIM_LIMITS['interpreter'], 'hexa', 'G-code front end: hexa or linuxcnc'),
     ParamSpec.of('ini', SIM_LIMITS['ini'], None, "LinuxCNC INI of interpreter linuxcnc ('': none)", unset=''),
     ParamSpec.of(
-        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
+        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override [m/s] (0: the task's own)", unset=0.0
     ),
     ParamSpec.of(
         'feed_plan',
@@ -55,18 +55,20 @@ PARAMS = [
     ParamSpec.of(
         'T_c_s', SIM_LIMITS['T_c_s'], None, "CAM sampling period T_c [s] (0: the task's, else T_p)", unset=0.0
     ),
-    ParamSpec.of('chord_mm', SIM_LIMITS['chord_mm'], None, "chord error E_c [mm] (-1: the task's)", unset=-1.0),
+    ParamSpec.of('chord_mm', SIM_LIMITS['chord_mm'], None, "chord error E_c [m] (-1: the task's)", unset=-1.0),
     ParamSpec.of('derivatives', SIM_LIMITS['derivatives'], 'analytic', 'set-point rates'),
     ParamSpec.of(
         'cad_resolution_mm',
         ERROR_LIMITS['cad_resolution_mm'],
         1e-4,
-        'CAD precision of the Cartesian points [mm] (0: off)',
+        'CAD precision of the Cartesian points [m] (0: off)',
     ),
 ]
 
 
 class Cam(Node):
+    PARAMS = PARAMS  # --help lists them (hexa_ros.runtime.node_main)
+
     def __init__(self, **kwargs):
         super().__init__('cam', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)

@@ -55,7 +55,7 @@ PARAMS = [
     ParamSpec.of('task', SIM_LIMITS['task'], 'paper-line', 'built-in task name or task/G-code file path'),
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'the machine the CNC believes in (name or YAML)'),
     ParamSpec.of(
-        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
+        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override [m/s] (0: the task's own)", unset=0.0
     ),
     ParamSpec.of('T_p_s', SIM_LIMITS['T_p_s'], 0.010, 'block period T_p [s] of the set-point blocks'),
     ParamSpec.of('T_s_s', SIM_LIMITS['T_s_s'], 0.001, 'servo cycle T_s [s] (LinuxCNC SERVO_PERIOD)'),
@@ -72,6 +72,8 @@ POLL_S = 0.05  # how often the executor's thread looks at the worker (errors, Li
 
 
 class LinuxcncBridge(Node):
+    PARAMS = PARAMS  # --help lists them (hexa_ros.runtime.node_main)
+
     def __init__(self, **kwargs):
         super().__init__('linuxcnc_bridge', **kwargs)
         from hexa_cam.gcode_writer import write_gcode

@@ -23,11 +23,11 @@ PARAMS = FollowerNode.PARAMS + [
         'accel_max_mm_s2',
         SIM_LIMITS['accel_max_mm_s2'],
         None,
-        'order 21 fixed acceleration [mm/s^2] (0: calculated)',
+        'order 21 fixed acceleration [m/s^2] (0: calculated)',
         unset=0.0,
     ),
     ParamSpec.of(
-        'setpoint_resolution_mm', ERROR_LIMITS['setpoint_resolution_mm'], 1e-4, 'set-point digitization [mm] (0: off)'
+        'setpoint_resolution_mm', ERROR_LIMITS['setpoint_resolution_mm'], 1e-4, 'set-point digitization [m] (0: off)'
     ),
     ParamSpec.of('controller', SIM_LIMITS['controller'], 'paper', 'controller profile (built-in or YAML file)'),
     # a Cartesian planner (setpoints: cartesian_planner) plans the task itself, on the believed machine
@@ -36,7 +36,7 @@ PARAMS = FollowerNode.PARAMS + [
     ParamSpec.of('ini', SIM_LIMITS['ini'], None, "LinuxCNC INI of interpreter linuxcnc ('': none)", unset=''),
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', 'the machine the CNC believes (built-in or YAML)'),
     ParamSpec.of(
-        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override in m/min (0: the task's own)", unset=0.0
+        'feed_m_min', SIM_LIMITS['feed_m_min'], None, "feedrate override [m/s] (0: the task's own)", unset=0.0
     ),
     # the servo law's: accelerations go into the blocks when the law uses them (FF2)
     ParamSpec.of('servo', SIM_LIMITS['servo'], 'ideal', 'servo law of the paper profile'),

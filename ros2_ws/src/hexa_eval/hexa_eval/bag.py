@@ -337,7 +337,9 @@ class TickStreams:
         table[stamp] = value
 
     def add(self, topic: str, data, T_s_ns: int | None = None) -> bool:
-        """Decode one serialized message of a per-tick topic; False if the topic is not one."""
+        """Decode one serialized message of a per-tick topic; False if the topic is not one.
+        ``topic``: relative ('tool_pose') or full in any namespace ('/m2/tool_pose')."""
+        topic = contract_name(topic)
         if topic == '/hexa/tool_pose':
             stamp, _, values = wire.read_pose_stamped_values(data)
             self._put(self.pose, stamp, values, topic)
@@ -424,6 +426,25 @@ class TickStreams:
         )
 
 
+def contract_name(topic: str) -> str:
+    """A hexa topic's name in the default namespace (/hexa/tool_pose) from its relative name or its
+    full name in any namespace (hexa_ros.topics: every hexa topic is relative); /clock stays."""
+    parts = topic.strip('/').split('/')
+    if len(parts) >= 2 and parts[-2].startswith('axis_') and parts[-1] in ('command', 'setpoint'):
+        return '/hexa/' + '/'.join(parts[-2:])
+    return '/hexa/' + parts[-1]
+
+
+class _Relative:
+    """A topic filter by contract name (contract_name), whatever namespace the bag's run had."""
+
+    def __init__(self, names) -> None:
+        self.names = set(names)
+
+    def __contains__(self, topic: str) -> bool:
+        return contract_name(topic) in self.names
+
+
 def _axis(topic: str) -> int:
     return int(topic.split('_')[1].split('/')[0])
 
@@ -438,9 +459,9 @@ def _last_json(path, topic, stream: Stream | None = None):
 def _json_docs(path, topics, stream: Stream):
     """Topic -> every JSON document on it, in bag order (undecodable ones skipped: a cut bag)."""
     out = defaultdict(list)
-    for topic, _, msg in read_messages(path, set(topics), stream):
+    for topic, _, msg in read_messages(path, _Relative(topics), stream):
         try:
-            out[topic].append(json.loads(msg.data))
+            out[contract_name(topic)].append(json.loads(msg.data))
         except ValueError:
             continue
     return out

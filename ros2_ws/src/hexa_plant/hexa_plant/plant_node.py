@@ -59,6 +59,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from hexa_common.exceptions import InputError
 from hexa_common.limits import AXIS_LIMITS, PLANT_LIMITS, SIM_LIMITS
 from hexa_common.timegrid import TickGrid, block_ticks, seconds_to_ns, tick_time_s
 from hexa_plant.actuator import AxisLimits, make_axis_model
@@ -84,7 +85,7 @@ from hexa_ros.lockstep import (
     align_timer,
     realtime_start_ns,
 )
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import ParamSpec, declare_all, refusal_of
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -126,8 +127,8 @@ PARAMS = (
         ),
         ParamSpec.of('fkp', PLANT_LIMITS['fkp'], 'tracking', PLANT_LIMITS['fkp'].help),
         # the node's own (not configuration fields: no core row)
-        ParamSpec('expected_readers', 6, 'readers of /hexa/joint_states to wait for before tick 0', low=0, high=1000),
-        ParamSpec('expected_observers', 0, 'readers of /hexa/tool_pose to wait for before tick 0', low=0, high=1000),
+        ParamSpec('expected_readers', 6, 'readers of joint_states to wait for before tick 0', low=0, high=1000),
+        ParamSpec('expected_observers', 0, 'readers of tool_pose to wait for before tick 0', low=0, high=1000),
         ParamSpec(
             'watchdog_s', WATCHDOG_S, 'wall seconds without progress that count as a stall', low=0.1, high=3600.0
         ),
@@ -145,6 +146,8 @@ PARAMS = (
 
 
 class PlantNode(Node):
+    PARAMS = PARAMS  # --help lists them (hexa_ros.runtime.node_main)
+
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
@@ -153,18 +156,21 @@ class PlantNode(Node):
         self.N = block_ticks(p['T_p_s'], p['T_s_s'])
         self.grid = TickGrid.for_run(p['T_p_s'], p['T_s_s'])  # realtime: t0 moves to the start instant
         self.machine = load_machine(p['machine'])
-        self.errors = ErrorModel(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('errors.')})
-        self.axis_limits = AxisLimits(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('axis.')})
         # command_interface, when set, decides; the old servo parameter only when it is not
         self.command_interface = p['command_interface'] or command_interface_of(None, p['servo'])
-        # refused now, one line (hexa_ros.runtime.node_main), not at tick 0
+        # refused now, one line (hexa_ros.runtime.node_main), not at tick 0, naming the parameter
         try:
+            self.errors = ErrorModel(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('errors.')})
+            self.axis_limits = AxisLimits(**{k.split('.', 1)[1]: v for k, v in p.items() if k.startswith('axis.')})
             if self.command_interface == 'velocity':
                 make_axis_model(self.axis_limits, p['T_s_s'], np.zeros(6))  # the second order's stability
             self.fkp = make_fkp_solver(p['fkp'])  # made once: the plant core gets this one
         except FkpError as exc:
             why = str(exc).removeprefix('fkp: solver: ')
             raise ParameterError(f'{self.get_name()}: fkp={p["fkp"]!r}: {why}') from None
+        except InputError as exc:  # a core field's check across fields: the parameter, in SI
+            group = 'errors.' if exc.name in ERROR_LIMITS else 'axis.' if exc.name in AXIS_LIMITS else ''
+            raise ParameterError(f'{self.get_name()}: {refusal_of(group + exc.name, exc.value, exc.why)}') from None
         except ValueError as exc:
             raise ParameterError(f'{self.get_name()}: {exc}') from None
         self.core = None

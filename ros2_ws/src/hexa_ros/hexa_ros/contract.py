@@ -41,7 +41,7 @@ STREAMS = (
         'TABLE',
         'once',
         'theoretical path at T_c (+ chord-error points): pose stamps = path time in integer ns from 0 '
-        '(round(t*1e9)), positions mm, quaternions; the plant seeds its FKP Newton from it (linear in '
+        '(round(t*1e9)), positions m, quaternions; the plant seeds its FKP Newton from it (linear in '
         'position, orientation of the point at or before t) and starts at its first pose',
     ),
     Stream(
@@ -51,7 +51,7 @@ STREAMS = (
         ('path_follower', 'plant'),
         'TABLE',
         'once',
-        'leg_1..leg_6, points at k*T_p: positions mm, velocities mm/s, accelerations mm/s^2 (nominal machine); '
+        'leg_1..leg_6, points at k*T_p: positions m, velocities m/s, accelerations m/s^2 (nominal machine); '
         'the plant takes the start lengths from the first point and the run length, (points-1)*N ticks, from '
         'the count',
     ),
@@ -62,7 +62,7 @@ STREAMS = (
         ('servo_i',),
         'CONTROL',
         'per T_p',
-        'one joint leg_i, N points (position mm, velocity mm/s; accelerations mm/s^2 when the follower sends '
+        'one joint leg_i, N points (position m, velocity m/s; accelerations m/s^2 when the follower sends '
         'them), time_from_start u*T_s; header stamp = tick j*N; zero points = end of path. Block j is sent '
         "one T_p ahead (when the follower's timer fires for tick (j-1)*N; blocks 0 and 1 at tick 0)",
     ),
@@ -73,7 +73,7 @@ STREAMS = (
         ('plant',),
         'CONTROL',
         'per T_s',
-        'leg_i position mm, velocity mm/s, stamp tick k; empty position = end (named abort instead of leg_i: '
+        'leg_i position m, velocity m/s, stamp tick k; empty position = end (named abort instead of leg_i: '
         'the controller aborted the run at tick k)',
     ),
     Stream(
@@ -94,7 +94,7 @@ STREAMS = (
         ('servo_i', 'evaluator'),
         'CONTROL',
         'per T_s',
-        'encoder readings mm, leg_1..leg_6, stamp k (one extra at k = -1: the start lengths)',
+        'encoder readings m, leg_1..leg_6, stamp k (one extra at k = -1: the start lengths)',
     ),
     Stream(
         topics.TRUE_JOINT_STATES,
@@ -112,7 +112,7 @@ STREAMS = (
         ('evaluator',),
         'CONTROL',
         'per T_s',
-        'true tool pose (FKP, true machine), mm + quaternion, frame hexa_base, stamp k. One message per tick, '
+        'true tool pose (FKP, true machine), m + quaternion, frame base, stamp k. One message per tick, '
         'sent per T_p block: the N poses of block j go out together once its last tick is stepped (one '
         'stacked Newton call, the same bits as N single ones), right after /clock has left the block; plant '
         'parameter fkp_batch:=tick sends each with its tick',
@@ -124,8 +124,8 @@ STREAMS = (
         ('all',),
         'CLOCK',
         'per T_s',
-        "lock-step only (rclpy's TimeSource reads it best-effort depth 1): tick k+1 published only after "
-        "every input of tick k+1 that tick k produces (the servos' /hexa/joint_states k), so the outputs "
+        "lock-step only, remapped to <ns>/clock (rclpy's TimeSource reads it best-effort depth 1): tick k+1 published only after "
+        "every input of tick k+1 that tick k produces (the servos' joint_states k), so the outputs "
         'only observers read (true joint states, tool poses) follow it; republished every 50 ms while waiting',
     ),
     Stream(

@@ -137,18 +137,33 @@ def apply_scheduling(env=None) -> str:
     return policy
 
 
+def wants_help(argv: list[str]) -> bool:
+    """Whether the command line (before any --ros-args) asks for --help / -h."""
+    args = argv[1:]
+    if '--ros-args' in args:
+        args = args[: args.index('--ros-args')]
+    return '--help' in args or '-h' in args
+
+
 def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> int:
     """Entry point body of one node process: loopback env, scheduling, init, spin until signalled.
 
-    factory(context=...) builds the node; ParameterError becomes one line on stderr.
+    factory(context=...) builds the node; ParameterError becomes one line on stderr (exit 2).
+    --help prints the node's parameters (factory.PARAMS) and exits 0 without starting rclpy.
     """
+    argv = sys.argv if argv is None else argv
+    if wants_help(argv):
+        from hexa_ros.params import help_text
+
+        doc = (sys.modules[factory.__module__].__doc__ or '').strip().split('\n\n')[0]
+        print(help_text(os.path.basename(argv[0]) if argv else factory.__name__, list(factory.PARAMS), doc))
+        return 0
     apply_loopback_defaults()
     try:
         apply_scheduling()
     except ValueError as exc:
         print(f'{exc}', file=sys.stderr)
         return EXIT_BAD_PARAMETER
-    argv = sys.argv if argv is None else argv
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()
     executor = make_executor()

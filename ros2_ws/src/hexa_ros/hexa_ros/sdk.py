@@ -42,7 +42,7 @@ from hexa_common.timegrid import TickGrid, block_ticks, tick_time_s
 from hexa_ros import conversions, fanout, qos, topics, wire
 from hexa_ros.exceptions import ParameterError
 from hexa_ros.lockstep import SERVO_PHASE, TickLoop, TickTimer, align_timer
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import ParamSpec, declare_all, start_value
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -67,8 +67,9 @@ T_P = ParamSpec.of('T_p_s', SIM_LIMITS['T_p_s'], 0.010, 'path-following cycle T_
 T_S = ParamSpec.of('T_s_s', SIM_LIMITS['T_s_s'], 0.001, 'servo cycle T_s [s]')
 
 # Ranges and checks of the configuration fields are the core's limit rows (hexa_common.limits).
+AXIS = ParamSpec('axis', 1, 'axis (leg) index; the node is named servo_<axis>', low=1, high=6)
 AXIS_PARAMS = [
-    ParamSpec('axis', 1, 'axis (leg) index', low=1, high=6),
+    AXIS,
     T_P,
     T_S,
     MODE,
@@ -138,11 +139,11 @@ class AxisNode(Node):
     whose block has not arrived is not commanded (the plant counts it as a missed cycle).
     """
 
-    NODE_NAME = 'servo'
+    NODE_NAME = 'servo'  # the node is named NODE_NAME_<axis> (servo_3) unless remapped (__node)
     PARAMS = AXIS_PARAMS
 
     def __init__(self, **kwargs):
-        super().__init__(self.NODE_NAME, **kwargs)
+        super().__init__(self.default_name(kwargs), **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.params = p = declare_all(self, self.PARAMS)
         self.axis = p['axis']
@@ -178,6 +179,22 @@ class AxisNode(Node):
         else:
             self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
             self._ticker = TickTimer(self, self.grid.T_s_ns, self.loop.fire)
+
+    @classmethod
+    def default_name(cls, kwargs: dict) -> str:
+        """NODE_NAME_<axis>, the axis as the start arguments give it (the node's cli_args; and in
+        the default context the process' command line, which rclpy.init read), else axis 1's."""
+        import sys
+
+        args = list(kwargs.get('cli_args') or ())
+        if kwargs.get('context') is None:
+            args = list(sys.argv) + args
+        axis = start_value('axis', args)
+        try:
+            axis = int(axis) if axis is not None else AXIS.default
+        except ValueError:
+            axis = AXIS.default  # declare_all refuses it, naming the parameter
+        return f'{cls.NODE_NAME}_{axis}'
 
     # -- what a subclass supplies
     def setup(self) -> None:
@@ -337,6 +354,22 @@ class FollowerNode(Node):
             block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
             self.loop = TickLoop(block_grid, ready=lambda j: self.source is not None, act=self._publish_ahead)
             self._ticker = TickTimer(self, self.ticks.block_ns, self.loop.fire)
+
+    @classmethod
+    def default_name(cls, kwargs: dict) -> str:
+        """NODE_NAME_<axis>, the axis as the start arguments give it (the node's cli_args; and in
+        the default context the process' command line, which rclpy.init read), else axis 1's."""
+        import sys
+
+        args = list(kwargs.get('cli_args') or ())
+        if kwargs.get('context') is None:
+            args = list(sys.argv) + args
+        axis = start_value('axis', args)
+        try:
+            axis = int(axis) if axis is not None else AXIS.default
+        except ValueError:
+            axis = AXIS.default  # declare_all refuses it, naming the parameter
+        return f'{cls.NODE_NAME}_{axis}'
 
     # -- what a subclass supplies
     def setup(self) -> None:

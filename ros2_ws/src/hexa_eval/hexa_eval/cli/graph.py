@@ -15,6 +15,7 @@ from hexa_eval.cli.options import add_sim_options, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.cli.simulate import EXIT_ABORTED, print_result
 from hexa_eval.exceptions import UsageError
+from hexa_ros.topics import DEFAULT_NAMESPACE
 
 
 def _replacements(items) -> dict[str, str]:
@@ -38,6 +39,17 @@ def check_bag(path) -> None:
         raise UsageError(f'--bag {path}: {exc.why}') from None
 
 
+def check_namespace(namespace: str) -> str:
+    """--namespace: a ROS namespace (hexa_ros.topics.namespace_problem), checked before any node
+    starts; its absolute form."""
+    from hexa_ros.topics import absolute_namespace, namespace_problem
+
+    why = namespace_problem(namespace)
+    if why is not None:
+        raise UsageError(f'--namespace {namespace}: not a ROS namespace: {why}')
+    return absolute_namespace(namespace)
+
+
 def print_timing(result, args) -> None:
     """The realtime footer: missed servo cycles (JSON: missed_cycles, missed_cycle_share)."""
     if args.json or getattr(result, 'mode', 'lockstep') != 'realtime':
@@ -53,6 +65,7 @@ def print_timing(result, args) -> None:
 def cmd_run(args) -> int:
     config = sim_config(args)
     replace = _replacements(args.replace)
+    namespace = check_namespace(args.namespace)
     if args.bag is not None:
         check_bag(args.bag)
     from hexa_eval.graph.launcher import run_graph
@@ -71,6 +84,7 @@ def cmd_run(args) -> int:
                 progress=progress,
                 stop_flag=stop,
                 executor=args.executor,
+                namespace=namespace,
             )
     finally:
         for s, handler in previous.items():
@@ -122,6 +136,13 @@ def register(subparsers) -> None:
         'default); realtime: wall-clock timers, missed cycles counted',
     )
     p.add_argument('--composed', action='store_true', help='all nodes in one process on one executor')
+    p.add_argument(
+        '--namespace',
+        metavar='NS',
+        default=DEFAULT_NAMESPACE,
+        help='ROS namespace of every node and topic (default %(default)s: /hexa/...; lock-step /clock '
+        'is NS/clock): two runs in two namespaces share one ROS domain',
+    )
     p.add_argument('--bag', metavar='DIR', help='record every topic into a new rosbag2 bag (MCAP) there')
     p.add_argument(
         '--replace',

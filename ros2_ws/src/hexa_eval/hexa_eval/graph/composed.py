@@ -110,7 +110,7 @@ def run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_na
     executor = make_executor(ctx, executor_name)
     nodes = []
     try:
-        monitor = RunMonitor(context=ctx)
+        monitor = RunMonitor(context=ctx, namespace=specs[0].namespace)
         executor.add_node(monitor)
         # one /clock subscription and one clock per node kind, one /joint_states subscription for
         # the servos (callbacks run from one node's): only where callbacks never run in parallel

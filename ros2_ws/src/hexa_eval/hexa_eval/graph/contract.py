@@ -96,25 +96,26 @@ def node_params() -> list[tuple[str, str, list]]:
 
 
 def _type(spec) -> str:
-    d = spec.default
-    if isinstance(d, list):
-        inner = type(d[0]).__name__ if d else 'str'
-        return f'{inner}[]'
-    return type(d).__name__
+    from hexa_ros.params import type_name
+
+    return type_name(spec)  # the ROS type, as --help and `ros2 param describe` name it
 
 
 def _range(spec) -> str:
-    if spec.choices is not None:
-        return 'one of ' + ', '.join(map(str, spec.choices))
-    if spec.low is not None and spec.high is not None:
-        return f'[{spec.low!r}, {spec.high!r}]'
-    return ''
+    from hexa_ros.params import range_text
+
+    return range_text(spec)
 
 
 def params_tables() -> str:
     out = []
     for node, exe, specs in node_params():
-        out += [f'### {node} ({exe})', '', '| parameter | type | default | range | meaning |', '|---|---|---|---|---|']
+        out += [
+            f'### {node} ({exe})',
+            '',
+            '| parameter (SI) | type | default | range | meaning |',
+            '|---|---|---|---|---|',
+        ]
         for s in specs:
             unset = f' ({s.unset!r}: not set)' if s.unset is not None and '(' not in s.description else ''
             out.append(

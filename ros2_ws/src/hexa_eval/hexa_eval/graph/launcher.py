@@ -25,6 +25,7 @@ from hexa_eval.graph.composed import run_composed, serial_executor
 from hexa_eval.graph.plan import MODES, START_ORDER, executable_path, node_plan, ros_args, write_params
 from hexa_eval.graph.watch import WATCH_SLICE_S, init_context, watch_run
 from hexa_eval.runner import SimConfig, prepare
+from hexa_ros.topics import DEFAULT_NAMESPACE
 
 GRACE_S = 3.0
 
@@ -87,6 +88,7 @@ def run_graph(
     on_started=None,
     executor: str | None = None,
     fkp_batch: str = 'block',
+    namespace: str = DEFAULT_NAMESPACE,
 ):
     """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
@@ -95,7 +97,9 @@ def run_graph(
     evaluator's summary with tick times only (errors None, other per-tick arrays NaN).
     stop_flag (hexa_ros.runtime.StopFlag) ends the run cleanly when set (Ctrl-C);
     on_started({node: pid}) is called once every process has been started; executor
-    ('events' or 'single', see hexa_ros.runtime) is what every node spins on.
+    ('events' or 'single', see hexa_ros.runtime) is what every node spins on. Every node, and
+    the launcher's own monitor, runs in ``namespace`` (its /clock too, in lock-step): two runs in
+    two namespaces share one ROS domain.
     """
     from hexa_ros.runtime import executor_kind
 
@@ -119,6 +123,7 @@ def run_graph(
             replace=replace,
             fkp_batch=fkp_batch,
             shared_servo_input=composed and serial_executor(executor),
+            namespace=namespace,
         )
         files = {s.name: write_params(work, s) for s in specs}
         if composed:
@@ -210,7 +215,7 @@ def _run_processes(
     procs = _Processes()
     apply_loopback_defaults()
     ctx = init_context(int(env['ROS_DOMAIN_ID']))
-    monitor = RunMonitor(context=ctx)
+    monitor = RunMonitor(context=ctx, namespace=specs[0].namespace)
     executor = make_executor(ctx, executor_name)
     executor.add_node(monitor)
     try:

@@ -1,8 +1,12 @@
-"""The node plan of a run: which nodes start, with which parameters, in which order.
+"""The node plan of a run: which nodes start, with which parameters, in which order, in which
+namespace.
 
 The same plan serves one process per node (each with its generated parameters file and
-``--ros-args``) and the composed graph (the node classes in one process). Node names, packages
-and executables are the ``ros2 run`` names.
+``--ros-args``) and the composed graph (the node classes in one process); it is the one source of
+node names, namespaces, executables and parameter files (a launch file is generated from it).
+Node names, packages and executables are the ``ros2 run`` names. Parameters are the nodes' ROS
+parameters: lower case, SI (hexa_ros.params.SI_PARAMETERS; the plan computes in core units and
+converts each value once, through the node's own ParamSpec rows).
 """
 
 from __future__ import annotations
@@ -47,7 +51,8 @@ class NodeSpec:
     name: str  # node name (also the parameters file key)
     package: str
     executable: str
-    params: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)  # ROS parameters (SI names and values)
+    namespace: str = '/' + topics.DEFAULT_NAMESPACE  # absolute (hexa_ros.topics.absolute_namespace)
 
     def factory(self):
         """The node class for composed mode: a hexa node's, or a replacement's from its package's
@@ -156,6 +161,25 @@ def load_node_class(package: str, executable: str):
     )
 
 
+def node_specs(name: str) -> list:
+    """The ParamSpec rows of the hexa node a plan entry is named after (servo_3: the servo's)."""
+    from hexa_cam import cam_node
+    from hexa_cnc import linuxcnc_bridge_node, path_follower_node, servo_node
+    from hexa_eval.nodes import evaluator_node, recorder_node
+    from hexa_plant import plant_node
+
+    kind = 'servo' if name.startswith('servo_') else name
+    return {
+        'cam': lambda: cam_node.PARAMS,
+        'path_follower': lambda: path_follower_node.PARAMS,
+        'linuxcnc_bridge': lambda: linuxcnc_bridge_node.PARAMS,
+        'servo': lambda: servo_node.PARAMS,
+        'plant': lambda: plant_node.PARAMS,
+        'evaluator': evaluator_node.config_specs,
+        'recorder': lambda: recorder_node.PARAMS,
+    }[kind]()
+
+
 def recorded_topics(mode: str) -> list[str]:
     """Every stream of a run, which the recorder must have subscribed before it closes the bag:
     in a short run the recorder can otherwise close before it has discovered a servo's command
@@ -187,10 +211,17 @@ def node_plan(
     replace: dict[str, str] | None = None,
     fkp_batch: str = 'block',
     shared_servo_input: bool = False,
+    namespace: str = topics.DEFAULT_NAMESPACE,
 ) -> list[NodeSpec]:
-    """The run's nodes with their parameters (what the generated YAML files hold); the
-    recorder only when there is a bag to write. shared_servo_input: the servos read
-    /hexa/joint_states through one subscription (composed, hexa_ros.fanout)."""
+    """The run's nodes with their parameters (what the generated YAML files hold), all in
+    ``namespace``; the recorder only when there is a bag to write. shared_servo_input: the servos
+    read joint_states through one subscription (composed, hexa_ros.fanout)."""
+    from hexa_ros.params import ros_parameters
+
+    why = topics.namespace_problem(namespace)
+    if why is not None:
+        raise GraphError(f'--namespace {namespace}: not a ROS namespace: {why}')
+    ns = topics.absolute_namespace(namespace)
     from hexa_eval.nodes.evaluator_node import flatten_config
 
     c = config
@@ -353,6 +384,9 @@ def node_plan(
                 },
             )
         )
+    for s in specs:  # core units -> the nodes' SI parameters, through each node's own rows
+        s.params = ros_parameters(s.params, node_specs(s.name))
+        s.namespace = ns
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')
         if not pkg or not exe:
@@ -384,11 +418,28 @@ def executable_path(package: str, executable: str) -> Path:
     return path
 
 
+def fully_qualified_name(spec: NodeSpec) -> str:
+    """/<namespace>/<name>: the node's key in its parameters file (rcl matches it exactly)."""
+    return f'{spec.namespace.rstrip("/")}/{spec.name}'
+
+
 def write_params(directory: Path, spec: NodeSpec) -> Path:
     path = directory / f'{spec.name}.yaml'
-    path.write_text(yaml.safe_dump({spec.name: {'ros__parameters': spec.params}}, sort_keys=True))
+    path.write_text(yaml.safe_dump({fully_qualified_name(spec): {'ros__parameters': spec.params}}, sort_keys=True))
     return path
 
 
 def ros_args(spec: NodeSpec, params_file: Path) -> list[str]:
-    return ['--ros-args', '--params-file', str(params_file), '-r', f'__node:={spec.name}']
+    """The node's --ros-args: its parameters file, its name and namespace, and /clock moved into
+    the namespace (rclpy's TimeSource and the plant use the absolute /clock; hexa_ros.topics)."""
+    return [
+        '--ros-args',
+        '--params-file',
+        str(params_file),
+        '-r',
+        f'__node:={spec.name}',
+        '-r',
+        f'__ns:={spec.namespace}',
+        '-r',
+        topics.clock_remap(spec.namespace),
+    ]

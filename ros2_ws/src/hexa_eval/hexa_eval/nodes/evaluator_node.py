@@ -37,7 +37,7 @@ from hexa_eval.runner import SimConfig, _cut_path, _plan_report, evaluate, evalu
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros import conversions, qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import ParamSpec, declare_all, parameter_name, si_limit
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -60,14 +60,15 @@ def config_specs(default: SimConfig | None = None) -> list[ParamSpec]:
         unset = _unset(limit)
         if unset is not None and value == unset:
             value = None
-        what = limit.help + (f' [{limit.unit}]' if limit.unit else '')
+        si = si_limit(name, limit)  # the parameter's SI unit (hexa_ros.params.SI_PARAMETERS)
+        what = si.help + (f' [{si.unit}]' if si.unit else '')
         specs.append(
             ParamSpec.of(
                 name,
                 limit,
                 value,
                 (
-                    f'SimConfig feed_m_min auto (feed_m_min: its F): {what}'
+                    f'SimConfig feed_m_min auto ({parameter_name("feed_m_min")}: its F): {what}'
                     if name == 'feed_plan'
                     else f'SimConfig {name}: {what}'
                 )
@@ -124,6 +125,8 @@ def unflatten_config(values: dict) -> SimConfig:
 
 
 class Evaluator(Node):
+    PARAMS = config_specs()  # --help lists them (hexa_ros.runtime.node_main)
+
     def __init__(self, **kwargs):
         super().__init__('evaluator', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)

@@ -36,9 +36,17 @@ IGNORED = ('/rosout', '/parameter_events')
 
 PARAMS = [
     ParamSpec('bag_dir', '', 'directory of the new bag (must not exist)'),
-    ParamSpec('prefixes', ['/hexa/', '/clock'], 'record topics whose names start with one of these'),
     ParamSpec(
-        'required', [topics.SUMMARY], 'topics the bag must hold before it closes (hexa run: every stream of the run)'
+        'prefixes',
+        ['', topics.CLOCK],
+        "record topics whose names start with one of these (relative: in the node's namespace, '' all of "
+        'it; /clock as remapped)',
+    ),
+    ParamSpec(
+        'required',
+        [topics.SUMMARY],
+        "topics the bag must hold before it closes (relative: in the node's namespace; hexa run: every stream "
+        'of the run)',
     ),
 ]
 
@@ -57,14 +65,22 @@ def observer_qos(publisher_infos) -> QoSProfile:
 
 
 class Recorder(Node):
+    PARAMS = PARAMS  # --help lists them (hexa_ros.runtime.node_main)
+
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         p = declare_all(self, PARAMS)
         if not p['bag_dir']:
             raise ValueError('recorder: bag_dir: must name the directory of the new bag')
-        self.prefixes = tuple(p['prefixes'])
-        self.required = frozenset(t for t in p['required'] if t)
+        # relative names are the node's namespace's (hexa_ros.topics); /clock follows its remap
+        ns = self.get_namespace()
+        self.prefixes = tuple(
+            self.resolve_topic_name(x) if x == topics.CLOCK else topics.prefix_in(ns, x) for x in p['prefixes']
+        )
+        self.required = frozenset(self.resolve_topic_name(t) for t in p['required'] if t)
+        self._summary_topic = self.resolve_topic_name(topics.SUMMARY)
+        self._own_status = self.resolve_topic_name(topics.RECORDER_STATUS)
         self.writer = BagWriter(p['bag_dir'])
         self._in = BatchReader(self)
         self._received = 0
@@ -81,7 +97,7 @@ class Recorder(Node):
         return self.writer.closed
 
     def _wanted(self, name: str) -> bool:
-        return name not in IGNORED and name != topics.RECORDER_STATUS and name.startswith(self.prefixes)
+        return name not in IGNORED and name != self._own_status and name.startswith(self.prefixes)
 
     def _scan(self) -> None:
         if self.closed:
@@ -112,7 +128,7 @@ class Recorder(Node):
         batch.sort(key=lambda sample: sample[0])
         for received_ns, topic, data in batch:
             self.writer.write(topic, received_ns, data)
-            if topic == topics.SUMMARY:
+            if topic == self._summary_topic:
                 self._summary_seen = True
         self._received += len(batch)
         return len(batch)

@@ -78,9 +78,9 @@ def test_the_plan_writes_si_parameters_its_nodes_read_back_as_the_config_exactly
     from hexa_eval.graph.plan import node_plan, node_specs
     from hexa_eval.runner import SimConfig
 
-    config = SimConfig(
-        task=SHORT_LINE, chord_mm=0.0123, feed_m_min=7.3, T_c_s=0.0031, tolerance_um=12.5
-    ).replace(sensor_max_mm=0.00037, v_max_mm_s=433.3, stiffness_N_per_um=123.456)
+    config = SimConfig(task=SHORT_LINE, chord_mm=0.0123, feed_m_min=7.3, T_c_s=0.0031, tolerance_um=12.5).replace(
+        sensor_max_mm=0.00037, v_max_mm_s=433.3, stiffness_N_per_um=123.456
+    )
     plan = {s.name: s for s in node_plan(config, mode='lockstep', bag_dir=None, namespace='m7')}
     for name, spec in plan.items():
         assert all(k == k.lower() for k in spec.params), (name, spec.params)

@@ -179,12 +179,7 @@ def _decimal(digits: int, exponent: int, sign: int) -> float:
 
 
 @settings(max_examples=2000, deadline=None)
-@given(
-    st.sampled_from(SCALED),
-    st.integers(1, 10**SI_DIGITS - 1),
-    st.integers(-250, 250),
-    st.booleans(),
-)
+@given(st.sampled_from(SCALED), st.integers(1, 10**SI_DIGITS - 1), st.integers(-250, 250), st.booleans())
 def test_core_to_si_and_back_is_exact_for_15_significant_digits(field, digits, exponent, sign):
     """The launcher's to_si and the node's from_si: the node computes on the launcher's core value
     bit for bit, for every value of up to 15 significant digits (DBL_DIG), also through the YAML

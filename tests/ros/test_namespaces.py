@@ -1,60 +1,92 @@
 """Two machines in one ROS domain (issue 17): every hexa topic is relative, `hexa run` starts each
 graph in its namespace and moves lock-step /clock there (<ns>/clock), so two lock-step graphs on
-one ROS_DOMAIN_ID at the same time each give exactly their own `hexa sim` result: one as node
-processes (with a bag) under /m1, one composed under /m2 with another seed."""
+one ROS_DOMAIN_ID at the same time each give exactly their own `hexa sim` result."""
 
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from hexa_eval.bag import message_counts
+from hexa_eval.bag import message_counts, read_raw
 from hexa_eval.exceptions import GraphError
 from hexa_eval.graph.launcher import run_graph
 from hexa_eval.graph.plan import node_plan, ros_args
 from hexa_eval.runner import SimConfig, simulate
+from hexa_ros import wire
 from hexa_ros.env import fresh_domain_id
 
 SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
 
 
 def test_two_lockstep_graphs_share_a_domain_under_two_namespaces(tmp_path):
-    one, two = SimConfig(task=SHORT_LINE, seed=0), SimConfig(task=SHORT_LINE, seed=1)
+    """/m1: node processes on the short line at 0.3 m/min (4010 ticks, 8-30 s of ticking); once it
+    ticks, /m2 starts composed on the short line at its own feed with another seed, and records a
+    bag. /m2 runs from start to end while /m1 ticks; each result is its own `hexa sim`'s."""
+    one = SimConfig(task=SHORT_LINE, seed=0, feed_m_min=0.3)
+    two = SimConfig(task=SHORT_LINE, seed=1)
     domain = fresh_domain_id()
     bag = tmp_path / 'bag'
     out = {}
+    ticking = {'m1': [], 'm2': []}  # wall times at which each plant had stepped part (m2: any) of its run
+    m1_ticks = threading.Event()
+
+    def progress_of(ns):
+        def progress(done, total):
+            if 0 < done and (done < total or ns == 'm2'):
+                ticking[ns].append(time.monotonic())
+                m1_ticks.set() if ns == 'm1' else None
+
+        return progress
 
     def processes():
         try:
-            out['m1'] = run_graph(one, bag_dir=bag, domain_id=domain, namespace='m1')
+            out['m1'] = run_graph(one, domain_id=domain, namespace='m1', progress=progress_of('m1'))
         except BaseException as exc:  # reported by the main thread
             out['m1'] = exc
+        finally:
+            m1_ticks.set()
 
-    t0 = time.perf_counter()
+    t0, t0_mono = time.perf_counter(), time.monotonic()
     thread = threading.Thread(target=processes)
     thread.start()
     try:
-        out['m2'] = run_graph(two, composed=True, domain_id=domain, namespace='/m2')
+        assert m1_ticks.wait(300)
+        assert 'm1' not in out, out.get('m1')
+        out['m2'] = run_graph(
+            two, composed=True, bag_dir=bag, domain_id=domain, namespace='/m2', progress=progress_of('m2')
+        )
+        m2_done = time.monotonic()
     finally:
         thread.join(timeout=600)
     wall_s = time.perf_counter() - t0
     assert not thread.is_alive()
     assert not isinstance(out['m1'], BaseException), out['m1']
-    print(f'two namespaces, one domain ({domain}): {wall_s:.1f} s wall')
+    # m2 ran from its start to its end while m1 was ticking
+    m1_from, m1_to = min(ticking['m1']) - t0_mono, max(ticking['m1']) - t0_mono
+    print(
+        f'two namespaces, one domain ({domain}): {wall_s:.1f} s wall; m1 ticking {m1_from:.1f}..{m1_to:.1f} s, '
+        f'm2 from {min(ticking["m2"]) - t0_mono:.1f} s, done at {m2_done - t0_mono:.1f} s'
+    )
+    assert min(ticking['m1']) < min(ticking['m2']) and m2_done < max(ticking['m1']), ticking
     for ns, config in (('m1', one), ('m2', two)):
         sim = simulate(config)
         graph = out[ns]
         assert graph.summary.to_dict() == sim.summary.to_dict(), ns
-        print(ns, f'seed {config.seed}: eps_max_um {graph.summary.eps_max_um!r} (hexa sim: {sim.summary.eps_max_um!r})')
+        print(
+            f'{ns} seed {config.seed}: {len(sim.ticks.t_s)} ticks, eps_max_um {graph.summary.eps_max_um!r} '
+            f'(hexa sim: {sim.summary.eps_max_um!r})'
+        )
     assert out['m1'].summary.eps_max_um != out['m2'].summary.eps_max_um  # two runs, not one seen twice
-    np.testing.assert_array_equal(out['m1'].ticks.position_mm, simulate(one).ticks.position_mm)
     counts = message_counts(bag)
-    # the /m1 recorder wrote /m1's streams and its clock, nothing of /m2 (its own status excluded)
-    assert counts['/m1/clock'] >= len(out['m1'].ticks.t_s) and counts['/m1/tool_pose'] == len(out['m1'].ticks.t_s)
-    assert all(t.startswith('/m1/') for t in counts), sorted(counts)
-    assert '/m1/axis_6/command' in counts and '/m1/summary' in counts
+    n2 = len(out['m2'].ticks.t_s)
+    # the /m2 recorder wrote /m2's streams and its clock, nothing of /m1 (its own status excluded)
+    assert counts['/m2/clock'] >= n2 and counts['/m2/tool_pose'] == n2 == 130
+    assert all(t.startswith('/m2/') for t in counts), sorted(counts)
+    assert '/m2/axis_6/command' in counts and '/m2/summary' in counts
+    # /m2/clock is m2's plant's alone: its ticks never go back (m1's would interleave)
+    clock = [wire.read_clock(data) for _, _, data in read_raw(bag, {'/m2/clock'})]
+    assert len(clock) == counts['/m2/clock'] and clock == sorted(clock) and len(set(clock)) >= n2
 
 
 def test_the_plan_puts_every_node_in_the_namespace_with_its_clock(tmp_path):

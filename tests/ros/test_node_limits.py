@@ -206,7 +206,7 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
         'hexa_cam',
         'cam',
         ['-p', 'feed_m_s:=20.0'],  # 1200 m/min
-        "cam: feed_m_s=20.0: must be a finite number from 1.66667e-05 to 16.6667 m/s, or 0.0 (not set)",
+        'cam: feed_m_s=20.0: must be a finite number from 1.66667e-05 to 16.6667 m/s, or 0.0 (not set)',
     ),
     ('hexa_cnc', 'servo', ['-p', 'kp_1_s:=300'], 'servo_1: kp_1_s=300: must be a double (write 1.0, not 1)'),
     (

@@ -124,9 +124,10 @@ STREAMS = (
         ('all',),
         'CLOCK',
         'per T_s',
-        "lock-step only, remapped to <ns>/clock (rclpy's TimeSource reads it best-effort depth 1): tick k+1 published only after "
-        "every input of tick k+1 that tick k produces (the servos' joint_states k), so the outputs "
-        'only observers read (true joint states, tool poses) follow it; republished every 50 ms while waiting',
+        "lock-step only, remapped to <ns>/clock (rclpy's TimeSource reads it best-effort depth 1): tick k+1 "
+        "published only after every input of tick k+1 that tick k produces (the servos' joint_states k), so "
+        'the outputs only observers read (true joint states, tool poses) follow it; republished every 50 ms '
+        'while waiting',
     ),
     Stream(
         topics.STATUS,

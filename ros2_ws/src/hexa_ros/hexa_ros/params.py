@@ -114,7 +114,7 @@ def si_factor(field: str) -> Fraction:
 
 
 def _power_of_ten(factor: Fraction) -> int | None:
-    """k with factor == 10**k, or None."""
+    """K with factor == 10**k, or None."""
     for k in range(-12, 13):
         if factor == Fraction(10) ** k:
             return k
@@ -451,10 +451,7 @@ def range_text(spec: ParamSpec) -> str:
 def help_text(prog: str, specs: list[ParamSpec], what: str = '') -> str:
     """A node executable's --help: how it is started and every parameter (name, type, default,
     range, meaning)."""
-    lines = [
-        f'usage: {prog} [--help] [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]',
-        '',
-    ]
+    lines = [f'usage: {prog} [--help] [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]', '']
     if what:
         lines += [what, '']
     lines.append('parameters (ROS names, SI units; read-only once the node has started):')

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from hexa_ros import conversions, wire
 from hexa_ros.contract import axis_topic, streams_of
 from hexa_ros.exceptions import ParameterError
-from hexa_ros.params import ParamSpec
+from hexa_ros.params import ParamSpec, parameter_name, to_si
 from hexa_ros.sdk import AxisNode, Setpoint
 
 
@@ -42,7 +42,9 @@ class Recording(AxisNode):
 
 
 def _node(cls, ctx, **params):
-    node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    """cls with its parameters given under their ROS names (T_p_s: tp_s, ...)."""
+    overrides = [Parameter(parameter_name(k), value=to_si(k, v)) for k, v in params.items()]
+    node = cls(context=ctx, parameter_overrides=overrides)
     node._pub = _Wire()
     return node
 
@@ -115,14 +117,15 @@ def test_accelerations_in_a_block_reach_the_law(ros_context):
 
 
 def test_parameters_the_launcher_passes_a_nodes_own_and_the_contract_version(ros_context):
-    with pytest.raises(ParameterError, match=r'^servo: contract_version: 2 is not one of 1$'):
-        _node(Recording, ros_context, contract_version=2)
-    with pytest.raises(ParameterError, match=r'^servo: gain: 11.0 outside \[0.0, 10.0\]'):
-        _node(Recording, ros_context, gain=11.0)
-    with pytest.raises(ParameterError, match=r'T_s_s'):
+    with pytest.raises(ParameterError, match=r'^servo_1: contract_version=1: must be one of 2$'):
+        _node(Recording, ros_context, contract_version=1)
+    with pytest.raises(ParameterError, match=r'^servo_4: gain=11.0: must be from 0.0 to 10.0$'):
+        _node(Recording, ros_context, axis=4, gain=11.0)
+    with pytest.raises(ParameterError, match=r'^servo_1: ts_s=0.002: must not exceed tp_s=0.001 '):
         _node(Recording, ros_context, T_p_s=0.001, T_s_s=0.002)  # N < 1
     names = {s.name for s in AxisNode.PARAMS}
-    assert {'axis', 'T_p_s', 'T_s_s', 'mode', 'contract_version', 'servo', 'kp_1_s', 'ki_1_s2', 'kd', 'kff'} == names
+    assert {'axis', 'tp_s', 'ts_s', 'mode', 'contract_version', 'servo', 'kp_1_s', 'ki_1_s2', 'kd', 'kff'} == names
+    assert _node(Recording, ros_context, axis=6).get_name() == 'servo_6'  # servo_<axis> by default
 
 
 def test_hexa_servo_on_the_sdk_gives_pid_servos_bits(ros_context):
@@ -157,7 +160,7 @@ def test_hexa_follower_on_the_sdk_publishes_path_follower_blocks_one_ahead(ros_c
     from hexa_cnc.path_follower_node import Follower
 
     node = Follower(
-        context=ros_context, parameter_overrides=[Parameter('order', value=5), Parameter('T_p_s', value=0.004)]
+        context=ros_context, parameter_overrides=[Parameter('order', value=5), Parameter('tp_s', value=0.004)]
     )
     try:
         sinks = {i: _Wire() for i in node._pubs}
@@ -197,8 +200,11 @@ def _opened(node):
     def kind(t):
         return f'{t.__module__.split(".")[0]}/{t.__name__}'
 
-    pubs = {p.topic_name: kind(p.msg_type) for p in node.publishers if p.topic_name.startswith('/hexa/')}
-    subs = {s.topic_name: kind(s.msg_type) for s in node.subscriptions if s.topic_name.startswith('/hexa/')}
+    def relative(name):  # the contract's names are relative: the node's namespace resolves them
+        return name.removeprefix('/hexa/')
+
+    pubs = {relative(p.topic_name): kind(p.msg_type) for p in node.publishers if p.topic_name.startswith('/hexa/')}
+    subs = {relative(s.topic_name): kind(s.msg_type) for s in node.subscriptions if s.topic_name.startswith('/hexa/')}
     return pubs, subs
 
 
@@ -207,9 +213,11 @@ def test_sdk_nodes_open_the_streams_the_contract_lists(ros_context, mode):
     from hexa_cnc.path_follower_node import Follower
 
     servo = Recording(
-        context=ros_context, parameter_overrides=[Parameter('axis', value=5), Parameter('mode', value=mode)]
+        context=ros_context,
+        namespace='hexa',
+        parameter_overrides=[Parameter('axis', value=5), Parameter('mode', value=mode)],
     )
-    follower = Follower(context=ros_context, parameter_overrides=[Parameter('mode', value=mode)])
+    follower = Follower(context=ros_context, namespace='hexa', parameter_overrides=[Parameter('mode', value=mode)])
     try:
         for node, kind, axes in ((servo, 'servo_i', (5,)), (follower, 'path_follower', range(1, 7))):
             writes, reads = streams_of(kind)
@@ -257,7 +265,7 @@ def test_a_follower_that_sends_accelerations_puts_them_in_its_blocks(ros_context
 
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    node = Sender(context=ros_context, parameter_overrides=[Parameter('T_p_s', value=0.002)])
+    node = Sender(context=ros_context, parameter_overrides=[Parameter('tp_s', value=0.002)])
     try:
         node._pubs = {i: _Wire() for i in node._pubs}
         msg = JointTrajectory(joint_names=list(conversions.LEG_NAMES))

@@ -18,7 +18,7 @@ from hexa_eval.exceptions import BagError
 from hexa_eval.runner import evaluate, prepare, simulate
 from hexa_ros import wire
 
-TICK_TOPICS = ('/hexa/tool_pose', '/hexa/true_joint_states', '/hexa/joint_states', '/clock')
+TICK_TOPICS = ('/hexa/tool_pose', '/hexa/true_joint_states', '/hexa/joint_states', '/hexa/clock')
 
 
 @pytest.fixture(scope='module')

@@ -149,7 +149,7 @@ def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
     assert sorted(poses) == poses and len(set(np.diff(poses))) == 1 and np.diff(poses)[0] == 1_000_000
     for topic in ('/hexa/true_joint_states', '/hexa/joint_states', '/hexa/axis_3/command'):
         assert set(poses) <= set(stamps(bag, topic)), topic  # every tick on every stream
-    clocks = set(stamps(bag, '/clock'))
+    clocks = set(stamps(bag, '/hexa/clock'))  # /clock, remapped into the run's namespace
     assert set(poses) <= clocks and len(clocks) == n + 1  # /clock: ticks 0..n, one T_s apart
     again = analyze_bag(bag)
     assert again.summary.to_dict() == result.summary.to_dict()  # hexa analyze == evaluator, exactly

@@ -37,7 +37,7 @@ def test_node_plan_puts_the_bridge_in_place_of_the_follower_and_the_servos(tmp_p
     bridge = specs['linuxcnc_bridge']
     assert (bridge.package, bridge.executable) == ('hexa_cnc', 'linuxcnc_bridge')
     assert bridge.params['machine'] == 'compact'  # the believed machine
-    assert bridge.params['T_s_s'] == base.T_s_s and bridge.params['mode'] == 'realtime'
+    assert bridge.params['ts_s'] == base.T_s_s and bridge.params['mode'] == 'realtime'
     assert specs['plant'].params['servo'] == 'ideal' and specs['plant'].params['machine'] == 'paper'
     assert specs['plant'].params['expected_readers'] == 2  # the evaluator and the recorder
     assert not [t for t in specs['recorder'].params['required'] if t.endswith('/setpoint')]

@@ -153,7 +153,11 @@ class PlantNode(Node):
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.p = p = declare_all(self, PARAMS)
         self.realtime = p['mode'] == 'realtime'
-        self.N = block_ticks(p['T_p_s'], p['T_s_s'])
+        try:
+            self.N = block_ticks(p['T_p_s'], p['T_s_s'])
+        except ValueError:
+            why = f"ts_s={p['T_s_s']!r}: must not exceed tp_s={p['T_p_s']!r} (the servo period exceeds the path period)"
+            raise ParameterError(f'{self.get_name()}: {why}') from None
         self.grid = TickGrid.for_run(p['T_p_s'], p['T_s_s'])  # realtime: t0 moves to the start instant
         self.machine = load_machine(p['machine'])
         # command_interface, when set, decides; the old servo parameter only when it is not

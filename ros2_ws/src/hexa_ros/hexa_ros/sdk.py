@@ -102,14 +102,20 @@ class Table(NamedTuple):
     accel_mm_s2: Any  # (m, 6), or (0, 6) when the CAM sent none
 
 
-def periods(params: dict) -> tuple[int, TickGrid]:
+def periods(params: dict, node: str = '') -> tuple[int, TickGrid]:
     """N = floor(T_p / T_s) and the lock-step tick grid of a node's parameters; ParameterError
     when T_s exceeds T_p."""
     try:
         n = block_ticks(params['T_p_s'], params['T_s_s'])
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
+    except ValueError:
+        why = periods_refusal(params['T_p_s'], params['T_s_s'])
+        raise ParameterError(f'{node}: {why}' if node else why) from None
     return n, TickGrid.from_periods(params['T_s_s'], n)
+
+
+def periods_refusal(T_p_s: float, T_s_s: float) -> str:
+    """Why T_s above T_p is refused, naming the parameters (ts_s, tp_s)."""
+    return f'ts_s={T_s_s!r}: must not exceed tp_s={T_p_s!r} (the servo period exceeds the path period)'
 
 
 def realtime_grid(status: dict, n: int) -> TickGrid | None:
@@ -148,7 +154,7 @@ class AxisNode(Node):
         self.params = p = declare_all(self, self.PARAMS)
         self.axis = p['axis']
         self.realtime = p['mode'] == 'realtime'
-        self.N, self.grid = periods(p)
+        self.N, self.grid = periods(p, self.get_name())
         self.names = [conversions.LEG_NAMES[self.axis - 1]]
         self._writer = wire.JointStateWriter(self.names, 1, 1)
         self._measurements = wire.JointStateReader()
@@ -190,6 +196,9 @@ class AxisNode(Node):
         if kwargs.get('context') is None:
             args = list(sys.argv) + args
         axis = start_value('axis', args)
+        for p in kwargs.get('parameter_overrides') or ():  # Node(parameter_overrides=...) wins
+            if p.name == 'axis':
+                axis = str(p.value)
         try:
             axis = int(axis) if axis is not None else AXIS.default
         except ValueError:
@@ -338,7 +347,7 @@ class FollowerNode(Node):
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.params = p = declare_all(self, self.PARAMS)
         self.realtime = p['mode'] == 'realtime'
-        self.N, self.ticks = periods(p)
+        self.N, self.ticks = periods(p, self.get_name())
         self.source = None
         self.next_block = 0  # the next block to publish
         self.started = not self.realtime
@@ -365,6 +374,9 @@ class FollowerNode(Node):
         if kwargs.get('context') is None:
             args = list(sys.argv) + args
         axis = start_value('axis', args)
+        for p in kwargs.get('parameter_overrides') or ():  # Node(parameter_overrides=...) wins
+            if p.name == 'axis':
+                axis = str(p.value)
         try:
             axis = int(axis) if axis is not None else AXIS.default
         except ValueError:

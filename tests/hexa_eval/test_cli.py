@@ -84,6 +84,13 @@ def test_set_changes_an_error_magnitude():
             '--ts 2.0, --tp 1.0: the servo cycle must not exceed T_p_s = 0.001 s',
         ),
         (['sim', 'paper-line', '--machine', 'compact'], 'leg'),
+        # a ROS namespace, checked before any node starts (hexa_ros.topics.namespace_problem)
+        (['run', 'paper-line', '--namespace', '2m'], "--namespace 2m: not a ROS namespace: '2m' starts with a digit"),
+        (['run', 'paper-line', '--namespace', 'm-2'], "--namespace m-2: not a ROS namespace: '-' is not a letter"),
+        (
+            ['run', 'paper-line', '--namespace', '/m2/'],
+            "--namespace /m2/: not a ROS namespace: an empty name between two '/' (or a trailing '/')",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message):

@@ -358,8 +358,8 @@ from trajectory_msgs.msg import JointTrajectory
 rclpy.init(args=sys.argv)
 node = Node('servo')
 axis = node.declare_parameter('axis', 1).value
-T_s = node.declare_parameter('T_s_s', 0.001).value
-T_p = node.declare_parameter('T_p_s', 0.010).value
+T_s = node.declare_parameter('ts_s', 0.001).value
+T_p = node.declare_parameter('tp_s', 0.010).value
 for name in ('servo', 'kp_1_s', 'ki_1_s2', 'kd', 'kff', 'mode'):
     kind = rclpy.Parameter.Type.STRING if name in ('servo', 'mode') else rclpy.Parameter.Type.DOUBLE
     node.declare_parameter(name, kind)
@@ -369,7 +369,7 @@ qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4096, reliability=Reliab
                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 blocks, measured, state = {{}}, set(), {{'next': 0, 'fired': -1, 'done': False}}
 ns = lambda st: st.sec * 10**9 + st.nanosec
-pub = node.create_publisher(JointState, f'/hexa/axis_{{axis}}/command', qos)
+pub = node.create_publisher(JointState, f'axis_{{axis}}/command', qos)  # relative: the run's namespace
 
 def pump():
     while not state['done'] and state['next'] <= state['fired']:
@@ -394,8 +394,8 @@ def on_js(m):
 def on_timer():
     state['fired'] = max(state['fired'], (node.get_clock().now().nanoseconds - t0) // T_s_ns); pump()
 
-node.create_subscription(JointTrajectory, f'/hexa/axis_{{axis}}/setpoint', on_block, qos)
-node.create_subscription(JointState, '/hexa/joint_states', on_js, qos)
+node.create_subscription(JointTrajectory, f'axis_{{axis}}/setpoint', on_block, qos)
+node.create_subscription(JointState, 'joint_states', on_js, qos)
 node.create_timer(T_s, on_timer)
 try:
     rclpy.spin(node)

@@ -42,7 +42,7 @@ class Recording(AxisNode):
 
 
 def _node(cls, ctx, **params):
-    """cls with its parameters given under their ROS names (T_p_s: tp_s, ...)."""
+    """A node of class cls with its parameters given under their ROS names (T_p_s: tp_s, ...)."""
     overrides = [Parameter(parameter_name(k), value=to_si(k, v)) for k, v in params.items()]
     node = cls(context=ctx, parameter_overrides=overrides)
     node._pub = _Wire()

@@ -70,18 +70,24 @@ def test_graph_and_hexa_sim_give_the_same_bits_and_the_same_feed_plan(graph, sim
 
 
 def test_the_launcher_asks_the_cam_and_the_evaluator_for_the_plan(config):
-    specs = {s.name: s.params for s in node_plan(config.replace(feed_m_min='auto:25'), mode='lockstep', bag_dir=None)}
-    cam, evaluator = specs['cam'], specs['evaluator']
-    assert (cam['feed_plan'], cam['feed_m_min'], cam['plan_machine']) == ('auto', 25.0, config.machine)
-    assert (evaluator['feed_plan'], evaluator['feed_m_min']) == ('auto', 25.0)
-    assert specs['path_follower']['feed_m_min'] == 25.0
+    """The plan's parameters are SI (feed_m_s: the cap in m/s); each node reads them back, through its
+    own rows, as the core's (feed_m_min 25)."""
+    from hexa_eval.graph.plan import node_specs
     from hexa_eval.nodes.evaluator_node import unflatten_config
 
-    own = ('use_sim_time',)  # the node's, not the run's
-    assert unflatten_config({k: v for k, v in evaluator.items() if k not in own}).feed_m_min == 'auto:25'
+    def core(plan, name):  # {field: core value}, as the node's declare_all returns them
+        return {s.key: s.core(plan[name][s.name]) for s in node_specs(name) if s.name in plan[name]}
+
+    specs = {s.name: s.params for s in node_plan(config.replace(feed_m_min='auto:25'), mode='lockstep', bag_dir=None)}
+    cam, evaluator = core(specs, 'cam'), core(specs, 'evaluator')
+    assert specs['cam']['feed_m_s'] == 25.0 / 60
+    assert (cam['feed_plan'], cam['feed_m_min'], cam['plan_machine']) == ('auto', 25.0, config.machine)
+    assert (evaluator['feed_plan'], evaluator['feed_m_min']) == ('auto', 25.0)
+    assert core(specs, 'path_follower')['feed_m_min'] == 25.0
+    assert unflatten_config(evaluator).feed_m_min == 'auto:25'
     plain = {s.name: s.params for s in node_plan(config.replace(feed_m_min=None), mode='lockstep', bag_dir=None)}
     assert plain['cam']['feed_plan'] == plain['evaluator']['feed_plan'] == 'programmed'
-    assert unflatten_config({k: v for k, v in plain['evaluator'].items() if k not in own}).feed_m_min is None
+    assert unflatten_config(core(plain, 'evaluator')).feed_m_min is None
 
 
 def test_a_task_that_asks_for_feed_auto_runs_the_same_plan_in_the_graph(config, sim, tmp_path):

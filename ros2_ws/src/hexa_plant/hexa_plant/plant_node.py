@@ -156,7 +156,7 @@ class PlantNode(Node):
         try:
             self.N = block_ticks(p['T_p_s'], p['T_s_s'])
         except ValueError:
-            why = f"ts_s={p['T_s_s']!r}: must not exceed tp_s={p['T_p_s']!r} (the servo period exceeds the path period)"
+            why = f'ts_s={p["T_s_s"]!r}: must not exceed tp_s={p["T_p_s"]!r} (the servo period exceeds the path period)'
             raise ParameterError(f'{self.get_name()}: {why}') from None
         self.grid = TickGrid.for_run(p['T_p_s'], p['T_s_s'])  # realtime: t0 moves to the start instant
         self.machine = load_machine(p['machine'])

@@ -14,7 +14,9 @@ of that; a subclass supplies what is its own:
     def main(argv=None):
         return run(MyServo, argv)
 
-``setup()`` runs once the parameters are declared (build the law there from ``self.params``);
+``setup()`` runs once the parameters are declared (build the law there from ``self.params``: the
+ROS parameters are lower case and SI, tp_s, ts_s, ...; self.params holds them as the core's fields
+and units, T_p_s, T_s_s, ..., hexa_ros.params);
 ``PARAMS`` is extended for a node's own parameters (``PARAMS = AxisNode.PARAMS + [ParamSpec(...)]``).
 A parameter the launcher passes that a node does not declare is ignored by rclpy, so a node
 declares only what it reads; the base lists declare everything the launcher passes these nodes.
@@ -94,7 +96,7 @@ class Setpoint(NamedTuple):
 
 
 class Table(NamedTuple):
-    """The CAM's set-point table (/hexa/setpoints): points at k*T_p, six joints."""
+    """The CAM's set-point table (setpoints): points at k*T_p, six joints."""
 
     t_s: Any  # (m,) path time [s]
     position_mm: Any  # (m, 6)
@@ -119,7 +121,7 @@ def periods_refusal(T_p_s: float, T_s_s: float) -> str:
 
 
 def realtime_grid(status: dict, n: int) -> TickGrid | None:
-    """The realtime tick grid the plant announces on /hexa/status (t0 and T_s in ns), or None
+    """The realtime tick grid the plant announces on status (t0 and T_s in ns), or None
     while the plant has not started a realtime run."""
     if status.get('state') in ('running', 'done') and status.get('mode') == 'realtime':
         return TickGrid(int(status['T_s_ns']), n, int(status['t0_ns']))
@@ -128,19 +130,20 @@ def realtime_grid(status: dict, n: int) -> TickGrid | None:
 
 class AxisNode(Node):
     """One axis (parameter axis:=1..6) at T_s: the lock-step or realtime servo side of the contract.
+    The node is named servo_<axis> (NODE_NAME_<axis>); its topics are relative, in its namespace.
 
     Lock-step: for tick k it needs, stamped for k, the set-point block covering k
-    (/hexa/axis_<i>/setpoint) and the measurement the plant made after tick k-1
-    (/hexa/joint_states stamped k-1); it then publishes command(k, ...) stamped k on
-    /hexa/axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks the end
+    (axis_<i>/setpoint) and the measurement the plant made after tick k-1
+    (joint_states stamped k-1); it then publishes command(k, ...) stamped k on
+    axis_<i>/command (position mm, velocity mm/s). An empty set-point block marks the end
     of the path: finish() is called and an empty command answers it.
 
     A command() or finish() that raises hexa_common.exceptions.ControllerAbort (a following error,
-    a tolerance) ends the run as a result: the abort goes out on /hexa/abort with its tick and
+    a tolerance) ends the run as a result: the abort goes out on abort with its tick and
     time, and the tick is answered with the abort marker (an end marker naming the joint 'abort':
     the plant ends the run at the tick before).
 
-    Realtime (wall clock): t0 comes from the plant's /hexa/status; each timer call commands the
+    Realtime (wall clock): t0 comes from the plant's status; each timer call commands the
     current tick (now - t0) // T_s from the latest measurement and the block covering it. A tick
     whose block has not arrived is not commanded (the plant counts it as a missed cycle).
     """
@@ -322,15 +325,15 @@ class AxisNode(Node):
 
 class FollowerNode(Node):
     """The path follower's side of the contract: takes the CAM's set-point table
-    (/hexa/setpoints), makes a set-point source of it (make_source) and publishes its blocks,
-    one of N = floor(T_p/T_s) points per axis every T_p, on /hexa/axis_<i>/setpoint stamped
+    (setpoints), makes a set-point source of it (make_source) and publishes its blocks,
+    one of N = floor(T_p/T_s) points per axis every T_p, on axis_<i>/setpoint stamped
     with the block's first tick.
 
     Block j goes out one T_p ahead (at (j-1) T_p), so a servo holds it when its tick comes, as a
     CNC's interpolator runs ahead of its axes. Lock-step: the T_p timer runs on /clock; when it
     has fired for tick j*N and the table has arrived, blocks up to j+1 are out, and no tick waits
     for the follower. Realtime: the timer runs on the wall clock and t0 comes from the plant's
-    /hexa/status. After the last block an empty trajectory stamped at the next block start marks
+    status. After the last block an empty trajectory stamped at the next block start marks
     the end of the path.
 
     The source is what hexa_cnc.follower.PathFollower is: n_blocks, n_per_block (= N) and

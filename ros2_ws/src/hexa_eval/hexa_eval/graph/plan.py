@@ -162,7 +162,8 @@ def load_node_class(package: str, executable: str):
 
 
 def node_specs(name: str) -> list:
-    """The ParamSpec rows of the hexa node a plan entry is named after (servo_3: the servo's)."""
+    """The ParamSpec rows of the hexa node a plan entry is named after (servo_3: the servo's); none
+    for a node this table does not know (its values then go through the SI table alone)."""
     from hexa_cam import cam_node
     from hexa_cnc import linuxcnc_bridge_node, path_follower_node, servo_node
     from hexa_eval.nodes import evaluator_node, recorder_node
@@ -177,7 +178,7 @@ def node_specs(name: str) -> list:
         'plant': lambda: plant_node.PARAMS,
         'evaluator': evaluator_node.config_specs,
         'recorder': lambda: recorder_node.PARAMS,
-    }[kind]()
+    }.get(kind, list)()
 
 
 def recorded_topics(mode: str) -> list[str]:

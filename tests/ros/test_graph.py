@@ -247,7 +247,7 @@ def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
     )
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('ctrl_c_probe', context=ctx)
+    node = rclpy.create_node('ctrl_c_probe', context=ctx, namespace=topics.DEFAULT_NAMESPACE)  # hexa run's
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     seen = {}

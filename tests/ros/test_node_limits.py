@@ -202,6 +202,19 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
         ['-p', 'tp_s:=5.0'],
         'path_follower: tp_s=5.0: must be a finite number from 1e-05 to 1 s',
     ),
+    (  # the old name would be ignored by rclpy: refused, naming the new one
+        'hexa_cnc',
+        'path_follower',
+        ['-p', 'T_p_s:=0.02'],
+        'path_follower: T_p_s=0.02: no such parameter: it is tp_s (contract 2: lower-case SI names)',
+    ),
+    (
+        'hexa_cam',
+        'cam',
+        ['-p', 'chord_mm:=0.01'],
+        'cam: chord_mm=0.01: no such parameter: it is chord_m, in m: chord_mm * 1/1000 (contract 2: lower-case SI '
+        'names)',
+    ),
     (
         'hexa_cam',
         'cam',

@@ -378,6 +378,19 @@ def declare_all(node: Node, specs: list[ParamSpec]) -> dict[str, Any]:
     (ParamSpec.key, ParamSpec.core: tp_s=0.01 comes back as T_p_s=0.01, chord_m as chord_mm).
     """
     by_name = {s.name: s for s in specs}
+    # rclpy ignores a start value for an undeclared name: one under a core field's old name
+    # (-p T_p_s:=0.02, contract 1) would silently change nothing, so it is refused, naming the new one
+    renamed = {s.field: s for s in specs if s.field}
+    for name, override in getattr(node, '_parameter_overrides', {}).items():
+        spec = renamed.get(name)
+        if spec is not None and name not in by_name:
+            factor = si_factor(spec.field)
+            unit = _si(spec.field).unit
+            scale = '' if factor == 1 else f', in {unit}: {spec.field} * {factor}'
+            raise ParameterError(
+                f'{node.get_name()}: {name}={override.value!r}: no such parameter: it is {spec.name}{scale} '
+                f'(contract 2: lower-case SI names)'
+            )
     values = {}
     for spec in specs:
         try:

@@ -359,7 +359,10 @@ def contract_qos(topic, mode, config):
     from hexa_ros import topics as names
     from hexa_ros.contract import STREAMS, axis_topic
 
-    rows = [s for s in STREAMS if topic in {axis_topic(s, i) for i in names.AXES}]
+    def in_bag(name):  # hexa run's full names: relative topics in /hexa, /clock remapped there
+        return names.clock_topic(names.DEFAULT_NAMESPACE) if name == names.CLOCK else names.full_name('hexa', name)
+
+    rows = [s for s in STREAMS if topic in {in_bag(axis_topic(s, i)) for i in names.AXES}]
     if not rows:
         return None
     (row,) = rows
@@ -427,7 +430,7 @@ def test_the_lockstep_bag_reads_in_mcap_and_rosbags_logged_in_sim_time_with_the_
             else:
                 assert 0 <= t <= end_ns, topic  # a JSON string: the latest stamp received before it
     assert [t for t, _ in seen['mcap']['/hexa/tool_pose']] == [t0 + k * T_s for k in range(n)]
-    assert [t for t, _ in seen['mcap']['/clock']][-1] == end_ns
+    assert [t for t, _ in seen['mcap']['/hexa/clock']][-1] == end_ns
     assert seen['mcap']['/hexa/summary'][0][0] >= t0  # received once the run had ticked
     # the bag spans sim time: 0 (the tables' stamps) .. tick n, not the wall-clock seconds it took
     assert seen['meta']['starting_time']['nanoseconds_since_epoch'] == 0
@@ -438,7 +441,7 @@ def test_the_realtime_bag_reads_in_mcap_and_rosbags_logged_at_reception_with_the
     result, bag, slow, (wall0, wall1) = realtime_run
     seen = read_independently(bag)
     assert_reads_like_a_rosbag2_bag(seen, 'realtime', slow)
-    assert '/clock' not in seen['counts']
+    assert '/hexa/clock' not in seen['counts'] and '/clock' not in seen['counts']
     for topic, pairs in seen['mcap'].items():
         assert all(wall0 <= t <= wall1 for t, _ in pairs), topic  # reception times: the run's wall clock
     # a pose is received after the plant stepped its tick (its stamp, a wall time here)

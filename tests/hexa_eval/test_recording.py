@@ -13,6 +13,7 @@ from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReli
 
 from hexa_eval.bag import BagWriter, typestore
 from hexa_eval.nodes.recording import Timeline, bag_qos, contract_qos_names, is_stamped, offered_qos
+from hexa_ros import topics
 
 INFINITE = QosTime(9223372036, 854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
 STORE = typestore()
@@ -97,15 +98,15 @@ def test_metadata_yaml_holds_the_profiles_in_rosbag2s_v9_format(tmp_path):
 
 
 def test_the_contract_names_every_recorded_stream_with_its_profile():
-    names = contract_qos_names(lambda name: name)
+    names = contract_qos_names(lambda name: topics.full_name(topics.DEFAULT_NAMESPACE, name))
     assert names['/hexa/task'] == names['/hexa/setpoints'] == names['/hexa/config'] == 'TABLE'
     assert names['/hexa/axis_1/setpoint'] == names['/hexa/axis_6/command'] == names['/hexa/tool_pose'] == 'CONTROL'
     assert (
         names['/clock'] == 'CLOCK' and names['/hexa/status'] == 'STATUS' and names['/hexa/diagnostics'] == 'DIAGNOSTICS'
     )
     # the recorder resolves the contract's names as it sees them (namespace, remapping)
-    moved = contract_qos_names(lambda name: '/m2' + name)
-    assert moved['/m2/hexa/task'] == 'TABLE' and '/hexa/task' not in moved
+    moved = contract_qos_names(lambda name: topics.full_name('m2', name) if name != topics.CLOCK else '/m2/clock')
+    assert moved['/m2/task'] == 'TABLE' and moved['/m2/clock'] == 'CLOCK' and '/hexa/task' not in moved
 
 
 def test_stamped_types_are_those_that_start_with_a_header_or_a_time():

@@ -51,7 +51,7 @@ def visualizer_run(ros_context):
     )
     other = rclpy.create_node('pose_source', context=ros_context)
     got = []
-    other.create_subscription(MarkerArray, topics.beside_tool_pose(topics.MARKERS), got.append, MARKERS_QOS)
+    other.create_subscription(MarkerArray, topics.MARKERS, got.append, MARKERS_QOS)
     pub = other.create_publisher(PoseStamped, topics.TOOL_POSE, qos.CONTROL)
     executor = runtime.make_executor(ros_context, 'events')
     executor.add_node(viz)

@@ -270,7 +270,7 @@ class Visualizer(Node):
         self._origin = self._last_bucket = None
         self._markers = MarkerBuilder(self.machine, self.frames[vis.BASE])
         self._writer = None  # MarkerWriter, from the first scene (its shape fixes the byte offsets)
-        self._pub = self.create_publisher(MarkerArray, topics.beside_tool_pose(topics.MARKERS), MARKERS_QOS)
+        self._pub = self.create_publisher(MarkerArray, topics.MARKERS, MARKERS_QOS)
         self._tf = self._tf_static = None
         if TFMessage is not None:
             self._tf = self.create_publisher(TFMessage, TF_TOPIC, qos.CONTROL)

@@ -73,13 +73,13 @@ PARAMS = [
         'errors.oa_max_mm',
         ERROR_LIMITS['oa_max_mm'],
         0.0,
-        "base joint position error (the plant's), uniform(±max) [mm]",
+        "base joint position error (the plant's), uniform(±max) [m]",
     ),
     ParamSpec.of(
         'errors.cb_max_mm',
         ERROR_LIMITS['cb_max_mm'],
         0.0,
-        "platform joint position error (the plant's), uniform(±max) [mm]",
+        "platform joint position error (the plant's), uniform(±max) [m]",
     ),
     ParamSpec('rate_hz', DEFAULT_RATE_HZ, 'marker frames per second of sim time (tool pose stamps)', low=0.1, high=1e4),
     ParamSpec(

@@ -43,8 +43,8 @@ def visualizer_run(ros_context):
         parameter_overrides=[
             Parameter('machine', value='paper'),
             Parameter('seed', value=3),
-            Parameter('errors.oa_max_mm', value=0.01),
-            Parameter('errors.cb_max_mm', value=0.01),
+            Parameter('errors.oa_max_m', value=1e-5),
+            Parameter('errors.cb_max_m', value=1e-5),
             Parameter('rate_hz', value=50.0),
             Parameter('frame_prefix', value='m2/'),
         ],
@@ -125,7 +125,8 @@ def test_a_frame_costs_well_under_the_period_it_stands_for(visualizer_run):
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), stamp_ns=st.integers(0, 2**62))
+# the last stamp a builtin_interfaces/Time holds (int32 seconds), less the 4 frames added below
+@given(seed=st.integers(0, 2**32 - 1), stamp_ns=st.integers(0, (2**31 - 1) * 10**9 + 999_999_999 - 4))
 def test_the_patched_bytes_are_the_message_rclpy_serializes(seed, stamp_ns):
     nominal, true = true_machine('compact', seed % 1000, 0.01, 0.01)
     builder = MarkerBuilder(true, 'm1/base')
@@ -159,7 +160,7 @@ def test_the_decimation_continues_across_batches_and_the_cost_is_per_frame(ros_c
     'args,message',
     [
         (['-p', 'rate_hz:=0.0'], 'visualizer: rate_hz'),
-        (['-p', 'errors.oa_max_mm:=5.0'], 'visualizer: errors.oa_max_mm'),
+        (['-p', 'errors.oa_max_m:=0.005'], 'visualizer: errors.oa_max_m'),
         (['-p', 'machine:=no-such-machine'], 'no-such-machine'),
     ],
 )

@@ -12,7 +12,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
+from hexa_eval.cli.options import add_sim_options, add_x_axis_option, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.cli.simulate import EXIT_ABORTED
 from hexa_eval.exceptions import UsageError
@@ -50,7 +50,7 @@ def cmd_compare(args) -> int:
         labels = list(results)
     rows = [ComparisonRow.of(label, r) for label, r in zip(labels, results.values())]
     aborted = any(r.abort is not None for r in rows)
-    plots = _plots(dict(zip(labels, results.values())), base, Path(args.plot)) if args.plot else []
+    plots = _plots(dict(zip(labels, results.values())), base, Path(args.plot), args.x_axis) if args.plot else []
     if args.json:
         doc = {
             'task': base.task,
@@ -78,13 +78,21 @@ def _run(config, args, progress):
     return simulate(config, progress=progress, keep_ticks=bool(args.plot))
 
 
-def _plots(results: dict, base, folder: Path) -> list[Path]:
-    """Deviation ‖δ‖ and ε_z against time, one curve per controller (each on its own ticks: an
-    aborted run's curve stops at the abort), the tolerance drawn."""
-    from hexa_eval.plots import plot_errors_vs_time
+def _plots(results: dict, base, folder: Path, x_axis: str = 'time') -> list[Path]:
+    """Deviation ‖δ‖ and the ε_z profile against time or path position, one curve per
+    controller (each on its own ticks: an aborted run's curve stops at the abort), both
+    tolerances drawn."""
+    from hexa_eval.figures import Curve, arc_length_mm, plot_errors_vs_time
 
     series = {
-        name: (r.errors.t_s, r.errors.dev_um, r.errors.ez_um)
+        name: Curve(
+            r.errors.t_s,
+            r.errors.dev_um,
+            r.errors.ez_um,
+            None if r.ticks is None else arc_length_mm(r.ticks.position_mm - r.errors.eps_vec_um / 1000.0),
+            r.config.T_p_s,
+            ('controller', r.controller['name'] if r.controller else 'paper'),
+        )
         for name, r in results.items()
         if r.errors is not None and len(r.errors.t_s)
     }
@@ -92,7 +100,11 @@ def _plots(results: dict, base, folder: Path) -> list[Path]:
         return []
     path = folder / f'{Path(base.task).stem}-controllers.png'
     title = f'{base.task} on {base.machine}: deviation and vertical error by controller'
-    return [plot_errors_vs_time(None, series, path, title=title, tolerance_um=base.tolerance_um)]
+    return [
+        plot_errors_vs_time(
+            None, series, path, title=title, tolerance_um=base.tolerance_um, tube_um=base.tolerance_um, x_axis=x_axis
+        )
+    ]
 
 
 def register(sub) -> None:
@@ -109,4 +121,5 @@ def register(sub) -> None:
     )
     p.add_argument('--graph', action='store_true', help='run each through the node graph (lock-step), not in process')
     p.add_argument('--plot', metavar='DIR', help='write the deviation of every controller against time')
+    add_x_axis_option(p)
     p.set_defaults(func=cmd_compare)

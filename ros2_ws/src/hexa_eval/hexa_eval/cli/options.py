@@ -201,6 +201,16 @@ def add_controller_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_x_axis_option(p: argparse.ArgumentParser) -> None:
+    """--x-axis time|arc for the commands that draw errors along a run (hexa_eval.figures.X_AXES)."""
+    p.add_argument(
+        '--x-axis',
+        choices=('time', 'arc'),
+        default='time',
+        help='plot the errors against time, or against the path position s (mm: feedrates line up); time',
+    )
+
+
 def check_dir(option: str, path) -> None:
     """An output directory that can be written, checked before any work (one line, exit 2)."""
     from hexa_eval.inputs import InputError, check_output_dir

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
+from hexa_eval.cli.options import add_sim_options, add_x_axis_option, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 
 #: Exit code of a run the controller aborted (a following error, a tolerance): a result, reported.
@@ -66,28 +66,39 @@ def cmd_sim(args) -> int:
         result = simulate(config, progress=progress, keep_ticks=bool(args.plot))  # the plots need the ticks
     print_result(result, args)
     if args.plot and result.errors is not None:
-        written = write_plots(result, Path(args.plot))
+        written = write_plots(result, Path(args.plot), x_axis=args.x_axis)
         if not args.json:
             print('plots: ' + ', '.join(str(p) for p in written))
     return EXIT_ABORTED if result.aborted else 0
 
 
-def write_plots(result, folder: Path) -> list:
-    from hexa_cam.task import load_task
-    from hexa_eval.plots import plot_errors_vs_time, plot_path_exaggerated
+def write_plots(result, folder: Path, x_axis: str = 'time') -> list:
+    """‖δ‖ and the ε_z profile with both tolerances (the surface finish's, the deviation tube's),
+    and the exaggerated path: on the cutting ticks, where the summary is taken."""
+    from hexa_eval.figures import Curve, arc_length_mm, plot_errors_vs_time, plot_path_exaggerated
+    from hexa_eval.studies.engine import cut_mask
 
     folder.mkdir(parents=True, exist_ok=True)
     c = result.config
     stem = f'{Path(c.task).stem}-o{c.order}-tp{c.T_p_s * 1e3:g}-f{result.feed_m_min:g}'
     e = result.errors
+    cut = cut_mask(c, e.t_s)
+    position = result.ticks.position_mm[cut]
+    eps = e.eps_vec_um[cut]
+    p_th = position - eps / 1000.0
     label = f'order {c.order}, T_p {c.T_p_s * 1e3:g} ms, F_r {result.feed_m_min:g} m/min'
-    first = plot_errors_vs_time(e.t_s, {label: (e.dev_um, e.ez_um)}, folder / f'{stem}-errors.png')
-    from hexa_cam.feed_plan import auto_feed
-
-    auto, programmed = auto_feed(c.feed_m_min)
-    task = load_task(c.task, feed_m_min=programmed, interpreter=c.interpreter, ini=c.ini)
-    nominal = task.evaluate(np.linspace(0.0, task.duration_s, 2000)).position_mm
-    second = plot_path_exaggerated(nominal, result.ticks.position_mm, e.eps_vec_um, folder / f'{stem}-path.png')
+    curve = Curve(e.t_s[cut], e.dev_um[cut], e.ez_um[cut], arc_length_mm(p_th), c.T_p_s, ('feed', result.feed_m_min))
+    first = plot_errors_vs_time(
+        None,
+        {label: curve},
+        folder / f'{stem}-errors.png',
+        tolerance_um=c.tolerance_um,
+        tube_um=c.tolerance_um,
+        x_axis=x_axis,
+    )
+    second = plot_path_exaggerated(
+        p_th, position, eps, folder / f'{stem}-path.png', title=label, colour=('feed', result.feed_m_min)
+    )
     return [first, second]
 
 
@@ -95,4 +106,5 @@ def register(sub) -> None:
     p = sub.add_parser('sim', help='simulate a task in process (offline mode)')
     add_sim_options(p)
     p.add_argument('--plot', metavar='DIR', help='write deviation / vertical error plots and the exaggerated path')
+    add_x_axis_option(p)
     p.set_defaults(func=cmd_sim)

@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-from hexa_eval.cli.options import add_controller_option, add_sim_options, check_dir, sim_config
+from hexa_eval.cli.options import add_controller_option, add_sim_options, add_x_axis_option, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.exceptions import UsageError
 
@@ -175,7 +175,7 @@ def cmd_paper(args) -> int:
         raise UsageError('--graph runs the cases one after the other in this process; drop --workers/--scheduler')
     _out(args)
     if args.out:
-        import hexa_eval.plots  # noqa: F401  (before the pool forks: workers then draw without importing matplotlib)
+        import hexa_eval.figures  # noqa: F401  (before the pool forks: workers then draw without importing matplotlib)
     with contextlib.ExitStack() as stack:
         engine = None if args.graph else stack.enter_context(_engine(args))
         with progress_bar('paper study') as progress:
@@ -190,7 +190,7 @@ def cmd_paper(args) -> int:
             )
         report = None
         if args.out:
-            report = write_paper_report(study, Path(args.out), engine=engine)
+            report = write_paper_report(study, Path(args.out), engine=engine, x_axis=args.x_axis)
     failures = [f'{r.case.label}: {e}' for r in study.results.values() for e in r.errors]
     if args.json:
         doc = study.to_dict()
@@ -449,6 +449,7 @@ def register(sub):
         '(composed, one case at a time; same numbers, much slower)',
     )
     p.add_argument('--out', metavar='DIR', help='write figures, study.json and report.md here')
+    add_x_axis_option(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     _add_engine_options(p)
     p.set_defaults(func=cmd_paper)

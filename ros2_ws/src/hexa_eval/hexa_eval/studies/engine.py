@@ -60,12 +60,17 @@ def cut_mask(config: SimConfig, t_s):
 
 
 def curves_of(result, mode: str) -> dict:
-    """Per-tick arrays of the cut for figures: 'time' (t from the cut's start, ‖δ‖, ε_z) and,
-    with 'path', the tool points and error vectors too."""
+    """Per-tick arrays of the cut for figures: 'time' (t from the cut's start, ‖δ‖, ε_z, the
+    path position s) and, with 'path', the tool points and error vectors too."""
+    import numpy as np
+
     e = result.errors
     cut = cut_mask(result.config, e.t_s)
     t = e.t_s[cut]
     out = {'t_s': t - t[0], 'dev_um': e.dev_um[cut], 'ez_um': e.ez_um[cut]}
+    # The path position s: arc length of the theoretical points (P_th = P_sim − ε) on the cut.
+    p_th = result.ticks.position_mm[cut] - e.eps_vec_um[cut] / 1000.0
+    out['s_mm'] = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_th, axis=0), axis=1))])
     if mode == 'path':
         out.update(position_mm=result.ticks.position_mm[cut], eps_vec_um=e.eps_vec_um[cut])
     return out

@@ -4,7 +4,7 @@ The paper study's report (write_paper_report) holds its settings, the surface-fi
 of every case, the HSM / UHSM feasibility per path and order, the four tables in the paper's
 Table-2 columns and the figures (hexa_eval.studies.paper's docstring defines all of them). Figures are
 independent jobs (FigureJob) so an Engine can draw them in parallel; each is drawn on a
-matplotlib Figure with the Agg canvas, as hexa_eval.plots does, with no global state.
+matplotlib Figure with the Agg canvas, as hexa_eval.figures does, with no global state.
 
 The other studies (Monte Carlo, feasibility map, error budget) get a figure and a Markdown
 page each from the functions at the end.
@@ -47,8 +47,9 @@ YES, NO, UNKNOWN = 'yes', 'no', 'n/a'
 
 @dataclass
 class FigureJob:
-    """One PNG to draw: 'time' (‖δ‖ and ε_z against time, series label -> (t, dev, ez)) or
-    'path' (XY path with the transverse error exaggerated)."""
+    """One PNG to draw: 'time' (‖δ‖ and the ε_z profile against time or path position,
+    series label -> hexa_eval.figures.Curve) or 'path' (the path with its transverse error
+    exaggerated, in the plane where the error lies)."""
 
     kind: str
     path: str
@@ -57,17 +58,21 @@ class FigureJob:
     tolerance_um: float | None = None
     sim_mm: Any = None
     eps_vec_um: Any = None
+    x_axis: str = 'time'
+    colour: Any = None
 
 
 def render(job: FigureJob) -> str:
     """Draw one FigureJob; returns its path. Module-level so worker processes can run it."""
-    from hexa_eval.plots import plot_errors_vs_time, plot_path_exaggerated
+    from hexa_eval.figures import plot_errors_vs_time, plot_path_exaggerated
 
     if job.kind == 'time':
-        plot_errors_vs_time(None, job.series, job.path, title=job.title, tolerance_um=job.tolerance_um, dpi=DPI)
+        plot_errors_vs_time(
+            None, job.series, job.path, title=job.title, tolerance_um=job.tolerance_um, x_axis=job.x_axis, dpi=DPI
+        )
     elif job.kind == 'path':
         nominal = np.asarray(job.sim_mm) - np.asarray(job.eps_vec_um) / 1000.0  # P_th at the ticks
-        plot_path_exaggerated(nominal, job.sim_mm, job.eps_vec_um, job.path, title=job.title, dpi=DPI)
+        plot_path_exaggerated(nominal, job.sim_mm, job.eps_vec_um, job.path, title=job.title, colour=job.colour, dpi=DPI)
     else:
         raise ValueError(f'unknown figure kind {job.kind!r}')
     return job.path
@@ -77,8 +82,11 @@ def _slug(case_or_task: str) -> str:
     return TASK_LABELS.get(case_or_task, Path(case_or_task).stem)
 
 
-def paper_figure_jobs(study: PaperStudy, folder) -> list[FigureJob]:
-    """The study's figures: one per path, order and group, and the Fig. 21 path per path."""
+def paper_figure_jobs(study: PaperStudy, folder, x_axis: str = 'time') -> list[FigureJob]:
+    """The study's figures: one per path, order and group (against time or, with x_axis
+    'arc', path position), and the Fig. 21 path per path."""
+    from hexa_eval.figures import Curve
+
     folder = Path(folder)
     jobs = []
     for g in study.groups():
@@ -86,10 +94,16 @@ def paper_figure_jobs(study: PaperStudy, folder) -> list[FigureJob]:
         for c in g.cases:
             r = study.results.get(c)
             if r is not None and r.curves is not None:
-                series[g.curve_label(c)] = (r.curves['t_s'], r.curves['dev_um'], r.curves['ez_um'])
+                cv = r.curves
+                key = ('feed', c.feed_m_min) if g.kind == 'feedrate' else ('tp', c.T_p_ms)
+                series[g.curve_label(c)] = Curve(
+                    cv['t_s'], cv['dev_um'], cv['ez_um'], cv.get('s_mm'), c.T_p_ms / 1e3, key
+                )
         if series:
             name = f'{_slug(g.task)}-order{order_label(g.order)}-{g.kind}.png'
-            jobs.append(FigureJob('time', str(folder / name), g.title, series, tolerance_um=study.tolerance_um))
+            jobs.append(
+                FigureJob('time', str(folder / name), g.title, series, tolerance_um=study.tolerance_um, x_axis=x_axis)
+            )
     for c in path_figure_cases(study.orders, study.tasks):
         r = study.results.get(c)
         if r is not None and r.curves is not None and 'position_mm' in r.curves:
@@ -100,6 +114,7 @@ def paper_figure_jobs(study: PaperStudy, folder) -> list[FigureJob]:
                     f'{_slug(c.task)}, order {order_label(c.order)}',
                     sim_mm=r.curves['position_mm'],
                     eps_vec_um=r.curves['eps_vec_um'],
+                    colour=('feed', c.feed_m_min),
                 )
             )
     return jobs
@@ -213,11 +228,13 @@ def case_rows(study: PaperStudy) -> list[list[str]]:
     ]
 
 
-def write_paper_report(study: PaperStudy, folder, *, engine=None, figures: bool = True) -> Path:
-    """report.md, study.json and figures/*.png in folder; returns the report's path."""
+def write_paper_report(
+    study: PaperStudy, folder, *, engine=None, figures: bool = True, x_axis: str = 'time'
+) -> Path:
+    """report.md, study.json and figures/*.png in folder (x_axis: 'time' or 'arc'); returns the report's path."""
     folder = Path(folder)
     (folder / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
-    drawn = draw(paper_figure_jobs(study, folder / FIGURES_DIR), engine) if figures else []
+    drawn = draw(paper_figure_jobs(study, folder / FIGURES_DIR, x_axis), engine) if figures else []
     (folder / STUDY_JSON).write_text(json.dumps(study.to_dict(), indent=2, allow_nan=False) + '\n')
     b = study.base
     errors = ', '.join(b.errors.enabled()) or 'off (kinematics, time and interpolation only)'

@@ -47,7 +47,7 @@ def test_a_horizontal_line_with_a_vertical_error_is_a_vertical_section(tmp_path,
     assert fig.view.kind == 'section' and list(fig.view.v) == [0.0, 0.0, 1.0]
     assert factor == 50000.0  # largest drawn 4 µm, 0.25 · 1000 mm / 4 µm = 62500 → 5·10^4
     assert ax.get_xlabel() == 'x (mm)' and ax.get_ylabel() == 'z (mm): nominal + 5·10⁴ × error'
-    assert ax.get_title().startswith('line: vertical section x–z, transverse error exaggerated ×5·10⁴')
+    assert ax.get_title() == 'line\nvertical section x–z, transverse error exaggerated ×5·10⁴'
     assert_allclose(sim_line(ax).get_ydata(), 1200.0 + factor * err_um[:, 2] / 1000.0, atol=1e-9)
     assert ax.get_aspect() == 1.0  # one scale: the factor on screen is the factor in the label
     figcheck.assert_data_on_screen(ax, min_lines=2)

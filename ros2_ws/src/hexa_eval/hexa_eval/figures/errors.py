@@ -39,8 +39,10 @@ DEFAULT_WINDOWS = 200
 #: The zoom column shows this many T_p windows (or ticks per window · this) mid-run.
 ZOOM_WINDOWS = 4
 #: A tolerance up to this multiple of the data's peak is drawn to scale; a larger one is named.
-TOLERANCE_IN_VIEW = 2.5
+TOLERANCE_IN_VIEW = 5.0
 TOLERANCE_IN_VIEW_LOG = 100.0
+#: The finish tolerance dashed, the deviation tube dotted: two verdicts, two lines.
+TOLERANCE_STYLE = {'ez': '--', 'dev': ':'}
 HEADROOM = 1.08
 #: Peaks more than LOG_RATIO apart put a row on a log axis, from LOG_FLOOR below the smallest
 #: peak to LOG_HEADROOM above the top.
@@ -138,13 +140,13 @@ def in_view(tol_um: float, peak: float, log: bool = False) -> bool:
     return tol_um <= (TOLERANCE_IN_VIEW_LOG if log else TOLERANCE_IN_VIEW) * peak or tol_um == peak == 0.0
 
 
-def _tolerance(ax, tol_um: float | None, peak: float, unit, what: str, shown: bool) -> None:
+def _tolerance(ax, tol_um: float | None, peak: float, unit, what: str, shown: bool, ls: str) -> None:
     """Draw the tolerance on ax: a line to scale, or a note saying how far above the data it is."""
     if tol_um is None:
         return
     if shown:
         ax.axhline(
-            tol_um * unit.per_um, color=palette.TOLERANCE, ls='--', lw=1.0, gid='tolerance', zorder=5,
+            tol_um * unit.per_um, color=palette.TOLERANCE, ls=ls, lw=1.0, gid='tolerance', zorder=5,
             label=f'tolerance {length_text(tol_um, 3)} ({what})',
         )
         return
@@ -259,9 +261,10 @@ def errors_figure(
             if zax is not None:
                 m = (x >= span[0]) & (x <= span[1])
                 zax.plot(x[m], y[m], color=col, lw=1.0, marker='.', ms=2.0, zorder=2 + z)
-        _tolerance(ax, tol, peak, unit, what, shown_tol)
+        ls = TOLERANCE_STYLE[row]
+        _tolerance(ax, tol, peak, unit, what, shown_tol, ls)
         if zax is not None and shown_tol:
-            zax.axhline(tol * f, color=palette.TOLERANCE, ls='--', lw=1.0)
+            zax.axhline(tol * f, color=palette.TOLERANCE, ls=ls, lw=1.0, gid='tolerance')
         ax.set_ylabel(f'{ylabels[row]} ({unit.name}{", log" if log else ""})')
         if not log:
             ax.yaxis.set_major_locator(MaxNLocator(Y_TICKS))
@@ -290,6 +293,8 @@ def errors_figure(
     fig.legend(handles=handles, loc='lower center', bbox_to_anchor=(0.5, 0.005), ncols=min(3, len(handles)), fontsize='small', frameon=False)
     if title:
         fig.suptitle(title, y=0.985)
+    fig.rows = {'dev': main[0], 'ez': main[1]}  # what is where, for callers and tests
+    fig.zooms = {'dev': zooms[0], 'ez': zooms[1]}
     return fig
 
 

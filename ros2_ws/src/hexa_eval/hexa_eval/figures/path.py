@@ -257,7 +257,7 @@ def path_exaggerated_figure(
         ax.set_xlim(lo - 0.02 * extent, hi + 0.02 * extent)
     fig.legend(loc='outside lower center', ncols=2, fontsize='small', frameon=False)
     shown_share = f'; the view shows {view.share * 100:.1f} % of it' if view.share < 0.995 else ''
-    ax.set_title(f'{title + ": " if title else ""}{view.name}, {what} exaggerated ×{ftext}{shown_share}', fontsize='medium')
+    ax.set_title(f'{title + chr(10) if title else ""}{view.name}, {what} exaggerated ×{ftext}{shown_share}', fontsize='medium')
     fig.view = view  # what was chosen, for callers and tests
     return fig, factor
 

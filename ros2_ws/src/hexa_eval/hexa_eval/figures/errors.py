@@ -49,6 +49,8 @@ HEADROOM = 1.08
 LOG_RATIO = 30.0
 LOG_FLOOR = 30.0
 LOG_HEADROOM = 2.0
+#: Line styles in drawing order: a curve drawn over an equal one is dashed, so both colours show.
+CURVE_STYLES = ('-', (0, (6, 3)), (0, (2, 2)), (0, (8, 2, 2, 2)))
 #: At most this many ticks a main axis: tick labels are most of a figure's drawing time.
 X_TICKS, Y_TICKS = 8, 5
 FALLBACK_COLOURS = ('#1f77b4', '#ff7f0e', '#d62728', '#2ca02c', '#9467bd', '#8c564b', '#e377c2', '#17becf')
@@ -241,7 +243,7 @@ def errors_figure(
         else:
             ax.set_ylim(0.0, top_um * f * HEADROOM if top_um > 0 else 1.0)
         for z, lb in enumerate(order):
-            x, y, col = xs[lb], values[lb] * f, colours[lb]
+            x, y, col, ls = xs[lb], values[lb] * f, colours[lb], CURVE_STYLES[z % len(CURVE_STYLES)]
             if not np.isfinite(y).any():
                 continue
             if dense[lb]:
@@ -253,14 +255,14 @@ def errors_figure(
                     edges, np.append(lo, lo[-1]), np.append(hi, hi[-1]), step='post', color=col, alpha=0.18, lw=0,
                     zorder=2 + z,
                 )
-                ax.plot(edges, np.append(hi, hi[-1]), drawstyle='steps-post', color=col, lw=1.0, zorder=2.5 + z)
+                ax.plot(edges, np.append(hi, hi[-1]), drawstyle='steps-post', color=col, lw=1.0, ls=ls, zorder=2.5 + z)
                 if not log:
-                    ax.plot(edges, np.append(lo, lo[-1]), drawstyle='steps-post', color=col, lw=0.7, zorder=2.5 + z)
+                    ax.plot(edges, np.append(lo, lo[-1]), drawstyle='steps-post', color=col, lw=0.7, ls=ls, zorder=2.5 + z)
             else:
-                ax.plot(x, y, color=col, lw=1.0, zorder=2 + z)
+                ax.plot(x, y, color=col, lw=1.0, ls=ls, zorder=2 + z)
             if zax is not None:
                 m = (x >= span[0]) & (x <= span[1])
-                zax.plot(x[m], y[m], color=col, lw=1.0, marker='.', ms=2.0, zorder=2 + z)
+                zax.plot(x[m], y[m], color=col, lw=1.0, ls=ls, marker='.', ms=2.0, zorder=2 + z)
         ls = TOLERANCE_STYLE[row]
         _tolerance(ax, tol, peak, unit, what, shown_tol, ls)
         if zax is not None and shown_tol:
@@ -285,7 +287,11 @@ def errors_figure(
         zooms[0].set_title(f'zoom: {ZOOM_WINDOWS} windows mid-run', fontsize='small')
         zooms[1].set_xlabel(X_LABELS[x_axis])
 
-    handles = [Line2D([], [], color=colours[lb], lw=1.5, label=f'{lb}: finish {length_text(finish[lb])}') for lb in curves]
+    styles = {lb: CURVE_STYLES[z % len(CURVE_STYLES)] for z, lb in enumerate(order)}
+    handles = [
+        Line2D([], [], color=colours[lb], lw=1.5, ls=styles[lb], label=f'{lb}: finish {length_text(finish[lb])}')
+        for lb in curves
+    ]
     for ax in main:
         handles += [h for h in ax.get_lines() if h.get_gid() == 'tolerance']
     if any(dense.values()):

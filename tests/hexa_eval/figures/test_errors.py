@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hexa_eval.exceptions import PlotError
-from hexa_eval.figures import Curve, errors_figure, errors_vs_time_figure, plot_errors_vs_time, palette
+from hexa_eval.figures import Curve, errors_figure, errors_vs_time_figure, palette, plot_errors_vs_time
 from hexa_eval.figures.errors import envelope, window_samples
 
 T_S = 1e-3
@@ -93,10 +93,7 @@ def test_envelope_is_the_min_and_max_per_window():
     assert window_samples(np.arange(1000) * 1e-3, None) == 5  # 200 windows
 
 
-@pytest.mark.parametrize(
-    'scale_um, unit',
-    [(2e-5, 'nm'), (3.0, 'µm'), (4000.0, 'mm')],
-)
+@pytest.mark.parametrize('scale_um, unit', [(2e-5, 'nm'), (3.0, 'µm'), (4000.0, 'mm')])
 def test_unit_follows_the_data(scale_um, unit, figcheck):
     series = feed_group(amp_um=tuple(scale_um * k for k in (1.0, 1.5, 2.0)))
     fig = errors_figure(None, series, tolerance_um=10.0)
@@ -165,15 +162,15 @@ def test_dense_figure_is_written(tmp_path, figcheck):
             lambda: errors_figure(np.arange(3.0), {'a': (np.zeros(3), np.zeros(4))}),
             r"^plots: series\['a'\]\.ez_um: expected 3 rows",
         ),
-        (
-            lambda: errors_figure(None, {'a': (np.zeros(3), np.zeros(3))}),
-            r"^plots: series\['a'\]: gives no times",
-        ),
+        (lambda: errors_figure(None, {'a': (np.zeros(3), np.zeros(3))}), r"^plots: series\['a'\]: gives no times"),
         (
             lambda: errors_figure(None, {'a': (np.arange(3.0), np.zeros(3), np.zeros(3))}, x_axis='arc'),
             r"^plots: series\['a'\]: gives no path position s_mm",
         ),
-        (lambda: errors_figure(None, {'a': (np.arange(3.0), np.zeros(3), np.zeros(3))}, x_axis='x'), r'^plots: x_axis: '),
+        (
+            lambda: errors_figure(None, {'a': (np.arange(3.0), np.zeros(3), np.zeros(3))}, x_axis='x'),
+            r'^plots: x_axis: ',
+        ),
         (
             lambda: errors_figure(None, {'a': Curve(np.arange(3.0), np.zeros(3), np.zeros(3), tp_s=-1.0)}),
             r"^plots: series\['a'\]\.tp_s: must be a finite time > 0",

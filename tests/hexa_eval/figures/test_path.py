@@ -40,7 +40,9 @@ def test_nice_exaggeration_and_its_text():
 def test_a_horizontal_line_with_a_vertical_error_is_a_vertical_section(tmp_path, figcheck):
     nominal = line()
     n = len(nominal)
-    err_um = np.column_stack([np.zeros(n), 0.01 * np.sin(np.linspace(0, 20, n)), 2.0 + 2.0 * np.sin(np.linspace(0, 60, n))])
+    err_um = np.column_stack(
+        [np.zeros(n), 0.01 * np.sin(np.linspace(0, 20, n)), 2.0 + 2.0 * np.sin(np.linspace(0, 60, n))]
+    )
     sim = nominal + err_um / 1000.0
     fig, factor = path_exaggerated_figure(nominal, sim, err_um, title='line')
     ax = fig.axes[0]
@@ -54,7 +56,9 @@ def test_a_horizontal_line_with_a_vertical_error_is_a_vertical_section(tmp_path,
     # the right-hand axis reads the error itself, in µm
     sec = [c for c in ax.get_children() if type(c).__name__ == 'SecondaryAxis'][0]
     assert sec.get_ylabel() == 'transverse error along z (µm)'
-    assert 'simulated: transverse error ×5·10⁴ (1 mm drawn = 20 nm)' in [t.get_text() for t in fig.legends[0].get_texts()]
+    assert 'simulated: transverse error ×5·10⁴ (1 mm drawn = 20 nm)' in [
+        t.get_text() for t in fig.legends[0].get_texts()
+    ]
     figcheck.assert_png(plot_path_exaggerated(nominal, sim, err_um, tmp_path / 'line.png', dpi=50), 500)
 
 
@@ -81,7 +85,9 @@ def test_the_paper_arc_with_a_radial_error_is_its_xy_plan(tmp_path, figcheck):
     assert_allclose(r, 500.0 + factor * 5e-3 * np.sin(30 * phi), atol=1e-8)  # ±25 mm on screen
     assert sim_line(ax).get_color() == '#1f77b4'  # F_r 30 m/min's colour
     figcheck.assert_data_on_screen(ax, min_lines=2)
-    figcheck.assert_png(plot_path_exaggerated(nominal, nominal + err_um / 1000.0, err_um, tmp_path / 'arc.png', dpi=50), 350)
+    figcheck.assert_png(
+        plot_path_exaggerated(nominal, nominal + err_um / 1000.0, err_um, tmp_path / 'arc.png', dpi=50), 350
+    )
 
 
 def test_the_arc_with_a_mostly_vertical_error_is_developed_along_the_path(figcheck):

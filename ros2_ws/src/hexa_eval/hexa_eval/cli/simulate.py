@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from hexa_eval.cli.options import add_sim_options, add_x_axis_option, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 

@@ -148,15 +148,26 @@ def _tolerance(ax, tol_um: float | None, peak: float, unit, what: str, shown: bo
         return
     if shown:
         ax.axhline(
-            tol_um * unit.per_um, color=palette.TOLERANCE, ls=ls, lw=1.0, gid='tolerance', zorder=5,
+            tol_um * unit.per_um,
+            color=palette.TOLERANCE,
+            ls=ls,
+            lw=1.0,
+            gid='tolerance',
+            zorder=5,
             label=f'tolerance {length_text(tol_um, 3)} ({what})',
         )
         return
     ax.text(
-        0.99, 0.97,
+        0.99,
+        0.97,
         f'tolerance {length_text(tol_um, 3)} ({what}) ↑ far above: {number_text(tol_um / peak)} × the largest value'
-        if peak > 0 else f'tolerance {length_text(tol_um, 3)} ({what}) ↑ above: every value is 0',
-        transform=ax.transAxes, ha='right', va='top', fontsize='small', gid='tolerance',
+        if peak > 0
+        else f'tolerance {length_text(tol_um, 3)} ({what}) ↑ above: every value is 0',
+        transform=ax.transAxes,
+        ha='right',
+        va='top',
+        fontsize='small',
+        gid='tolerance',
         bbox={'boxstyle': 'round', 'fc': 'white', 'ec': palette.TOLERANCE, 'lw': 0.6},
         zorder=10,
     )
@@ -193,7 +204,9 @@ def errors_figure(
     finish = {lb: peak_um(y) for lb, y in rows['ez'].items()}
     colours = {lb: _colour(c, i) for i, (lb, c) in enumerate(curves.items())}
     windows = {lb: window_samples(c.t_s, c.tp_s) for lb, c in curves.items()}
-    dense = {lb: windows[lb] >= MIN_WINDOW_SAMPLES and len(c.t_s) >= MIN_WINDOWS * windows[lb] for lb, c in curves.items()}
+    dense = {
+        lb: windows[lb] >= MIN_WINDOW_SAMPLES and len(c.t_s) >= MIN_WINDOWS * windows[lb] for lb, c in curves.items()
+    }
     show_zoom = zoom and any(dense.values())
 
     # A fixed layout: the constrained one costs more than the drawing (hexa paper draws ~20).
@@ -252,12 +265,20 @@ def errors_figure(
                     lo = np.maximum(lo, bottom)
                 ax.plot(x, y, color=col, lw=0.4, alpha=0.3, zorder=2 + z)
                 ax.fill_between(
-                    edges, np.append(lo, lo[-1]), np.append(hi, hi[-1]), step='post', color=col, alpha=0.18, lw=0,
+                    edges,
+                    np.append(lo, lo[-1]),
+                    np.append(hi, hi[-1]),
+                    step='post',
+                    color=col,
+                    alpha=0.18,
+                    lw=0,
                     zorder=2 + z,
                 )
                 ax.plot(edges, np.append(hi, hi[-1]), drawstyle='steps-post', color=col, lw=1.0, ls=ls, zorder=2.5 + z)
                 if not log:
-                    ax.plot(edges, np.append(lo, lo[-1]), drawstyle='steps-post', color=col, lw=0.7, ls=ls, zorder=2.5 + z)
+                    ax.plot(
+                        edges, np.append(lo, lo[-1]), drawstyle='steps-post', color=col, lw=0.7, ls=ls, zorder=2.5 + z
+                    )
             else:
                 ax.plot(x, y, color=col, lw=1.0, ls=ls, zorder=2 + z)
             if zax is not None:
@@ -296,7 +317,14 @@ def errors_figure(
         handles += [h for h in ax.get_lines() if h.get_gid() == 'tolerance']
     if any(dense.values()):
         handles.append(Patch(color='0.6', alpha=0.4, label='band: min–max per T_p window; faint: every tick'))
-    fig.legend(handles=handles, loc='lower center', bbox_to_anchor=(0.5, 0.005), ncols=min(3, len(handles)), fontsize='small', frameon=False)
+    fig.legend(
+        handles=handles,
+        loc='lower center',
+        bbox_to_anchor=(0.5, 0.005),
+        ncols=min(3, len(handles)),
+        fontsize='small',
+        frameon=False,
+    )
     if title:
         fig.suptitle(title, y=0.985)
     fig.rows = {'dev': main[0], 'ez': main[1]}  # what is where, for callers and tests

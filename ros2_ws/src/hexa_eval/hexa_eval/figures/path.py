@@ -85,7 +85,7 @@ class View:
 
 
 def _snap(d: np.ndarray) -> np.ndarray:
-    """d as a machine axis when within SNAP_DEG of one, oriented so its largest component is > 0."""
+    """D as a machine axis when within SNAP_DEG of one, oriented so its largest component is > 0."""
     d = d / np.linalg.norm(d)
     i = int(np.argmax(np.abs(d)))
     d = d if d[i] > 0 else -d
@@ -144,7 +144,15 @@ def choose_view(nominal: np.ndarray, drawn_mm: np.ndarray) -> View:
         v = _snap(v)
         share = _energy(drawn_mm @ v) / total if total > 0 else 1.0
         name = 'vertical section' if _axis_name(v) == 'z' else 'section'
-        return View('section', u, v, share, f'{_dir_label(u)} (mm)', f'{_dir_label(v)} (mm)', f'{name} {_dir_label(u)}–{_dir_label(v)}')
+        return View(
+            'section',
+            u,
+            v,
+            share,
+            f'{_dir_label(u)} (mm)',
+            f'{_dir_label(v)} (mm)',
+            f'{name} {_dir_label(u)}–{_dir_label(v)}',
+        )
     n = _snap(vt[2])
     out = _energy(drawn_mm @ n)
     share_in = 1.0 - out / total if total > 0 else 1.0
@@ -157,7 +165,15 @@ def choose_view(nominal: np.ndarray, drawn_mm: np.ndarray) -> View:
         name = f'{_dir_label(u).upper()}{_dir_label(v).upper()} plan' if _axis_name(u) and _axis_name(v) else 'plan'
         return View('plan', u, v, share_in, f'{_dir_label(u)} (mm)', f'{_dir_label(v)} (mm)', name)
     vname = 'vertical section' if _axis_name(n) == 'z' else 'section'
-    return View('section', np.zeros(3), n, 1.0 - share_in, 'path position s (mm)', f'{_dir_label(n)} (mm)', f'{vname} developed along the path')
+    return View(
+        'section',
+        np.zeros(3),
+        n,
+        1.0 - share_in,
+        'path position s (mm)',
+        f'{_dir_label(n)} (mm)',
+        f'{vname} developed along the path',
+    )
 
 
 def path_exaggerated_figure(
@@ -236,11 +252,16 @@ def path_exaggerated_figure(
     ax = fig.subplots()
     ax.plot(nom2[:, 0], nom2[:, 1], color=palette.NOMINAL, lw=1.0, label='nominal')
     ax.plot(
-        shown[:, 0], shown[:, 1], color=col, lw=0.8,
+        shown[:, 0],
+        shown[:, 1],
+        color=col,
+        lw=0.8,
         label=f'simulated: {what} ×{ftext} (1 mm drawn = {length_text(UM_PER_MM / factor)})',
     )
     ax.set_xlabel(view.a_label)
-    ax.set_ylabel(view.b_label.replace(' (mm)', f' (mm): nominal + {ftext} × error') if view.kind == 'section' else view.b_label)
+    ax.set_ylabel(
+        view.b_label.replace(' (mm)', f' (mm): nominal + {ftext} × error') if view.kind == 'section' else view.b_label
+    )
     # One scale on both axes: the factor in the label is the one on screen. A section sets its
     # limits and lets the box follow; a plan lets the limits follow the square box.
     ax.set_aspect('equal', adjustable='box' if view.kind == 'section' else 'datalim')
@@ -257,7 +278,9 @@ def path_exaggerated_figure(
         ax.set_xlim(lo - 0.02 * extent, hi + 0.02 * extent)
     fig.legend(loc='outside lower center', ncols=2, fontsize='small', frameon=False)
     shown_share = f'; the view shows {view.share * 100:.1f} % of it' if view.share < 0.995 else ''
-    ax.set_title(f'{title + chr(10) if title else ""}{view.name}, {what} exaggerated ×{ftext}{shown_share}', fontsize='medium')
+    ax.set_title(
+        f'{title + chr(10) if title else ""}{view.name}, {what} exaggerated ×{ftext}{shown_share}', fontsize='medium'
+    )
     fig.view = view  # what was chosen, for callers and tests
     return fig, factor
 

@@ -39,7 +39,7 @@ def peak_um(*arrays) -> float:
 
 
 def choose_unit(peak: float) -> Unit:
-    """nm below 1 µm, mm from 1000 µm, µm otherwise (and for 0 or no data)."""
+    """The unit for this peak (µm): nm below 1 µm, mm from 1000 µm, µm otherwise (and for 0 or no data)."""
     if not math.isfinite(peak) or peak <= 0.0:
         return UM
     if peak < 1.0:

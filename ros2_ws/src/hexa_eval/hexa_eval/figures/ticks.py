@@ -42,7 +42,9 @@ def tick_errors_figure(errors: TickErrors, *, title: str | None = None) -> Figur
     axes[3].plot(t, errors.dNc_norm, lw=0.8, label='‖δN_c‖')
     axes[3].set_ylabel('‖δN_c‖ (–)')
     format_axis(axes[3].yaxis, peak_um(errors.dNc_norm))
-    _length_panel(axes[4], t, [(errors.zeta_um[:, i], f'ζ_{i + 1}') for i in range(errors.zeta_um.shape[1])], 'ζ_i', 0.6)
+    _length_panel(
+        axes[4], t, [(errors.zeta_um[:, i], f'ζ_{i + 1}') for i in range(errors.zeta_um.shape[1])], 'ζ_i', 0.6
+    )
     axes[4].set_xlabel('time t (s)')
     for ax in axes:
         ax.grid(True, lw=0.3)

@@ -72,7 +72,9 @@ def render(job: FigureJob) -> str:
         )
     elif job.kind == 'path':
         nominal = np.asarray(job.sim_mm) - np.asarray(job.eps_vec_um) / 1000.0  # P_th at the ticks
-        plot_path_exaggerated(nominal, job.sim_mm, job.eps_vec_um, job.path, title=job.title, colour=job.colour, dpi=DPI)
+        plot_path_exaggerated(
+            nominal, job.sim_mm, job.eps_vec_um, job.path, title=job.title, colour=job.colour, dpi=DPI
+        )
     else:
         raise ValueError(f'unknown figure kind {job.kind!r}')
     return job.path
@@ -228,9 +230,7 @@ def case_rows(study: PaperStudy) -> list[list[str]]:
     ]
 
 
-def write_paper_report(
-    study: PaperStudy, folder, *, engine=None, figures: bool = True, x_axis: str = 'time'
-) -> Path:
+def write_paper_report(study: PaperStudy, folder, *, engine=None, figures: bool = True, x_axis: str = 'time') -> Path:
     """report.md, study.json and figures/*.png in folder (x_axis: 'time' or 'arc'); returns the report's path."""
     folder = Path(folder)
     (folder / FIGURES_DIR).mkdir(parents=True, exist_ok=True)

@@ -79,27 +79,27 @@ def _run(config, args, progress):
 
 
 def _plots(results: dict, base, folder: Path, x_axis: str = 'time') -> list[Path]:
-    """Deviation ‖δ‖ and the ε_z profile against time or path position, one curve per
-    controller (each on its own ticks: an aborted run's curve stops at the abort), both
-    tolerances drawn."""
+    """Deviation ‖δ‖ and the ε_z profile against time or path position on the cutting ticks
+    (where the table's finish is taken), one curve per controller (each on its own ticks: an
+    aborted run's curve stops at the abort), both tolerances drawn."""
     from hexa_eval.figures import Curve, arc_length_mm, plot_errors_vs_time
+    from hexa_eval.studies.engine import cut_mask
 
-    series = {
-        name: Curve(
-            r.errors.t_s,
-            r.errors.dev_um,
-            r.errors.ez_um,
-            None if r.ticks is None else arc_length_mm(r.ticks.position_mm - r.errors.eps_vec_um / 1000.0),
-            r.config.T_p_s,
-            ('controller', r.controller['name'] if r.controller else 'paper'),
-        )
-        for name, r in results.items()
-        if r.errors is not None and len(r.errors.t_s)
-    }
+    series = {}
+    for name, r in results.items():
+        e = r.errors
+        if e is None or not len(e.t_s):
+            continue
+        cut = cut_mask(r.config, e.t_s)
+        if not cut.any():
+            continue
+        s_mm = None if r.ticks is None else arc_length_mm(r.ticks.position_mm[cut] - e.eps_vec_um[cut] / 1000.0)
+        key = ('controller', r.controller['name'] if r.controller else 'paper')
+        series[name] = Curve(e.t_s[cut], e.dev_um[cut], e.ez_um[cut], s_mm, r.config.T_p_s, key)
     if not series:
         return []
     path = folder / f'{Path(base.task).stem}-controllers.png'
-    title = f'{base.task} on {base.machine}: deviation and vertical error by controller'
+    title = f'{base.task} on {base.machine}: deviation and surface profile by controller'
     return [
         plot_errors_vs_time(
             None, series, path, title=title, tolerance_um=base.tolerance_um, tube_um=base.tolerance_um, x_axis=x_axis

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from hexa_eval.cli.options import add_sim_options, add_x_axis_option, check_dir, sim_config
-from hexa_eval.cli.progress import progress_bar
+from hexa_eval.cli.progress import counted, progress_bar
 
 #: Exit code of a run the controller aborted (a following error, a tolerance): a result, reported.
 EXIT_ABORTED = 1
@@ -26,7 +26,7 @@ def print_result(result, args, title=None):
     if args.json:
         print(json.dumps(result.to_dict()))
         return
-    from hexa_eval.report import table_rows
+    from hexa_eval.report import format_um, table_rows
 
     if result.abort is not None:
         print(abort_line(result.abort))
@@ -39,7 +39,7 @@ def print_result(result, args, title=None):
     s = result.summary
     verdict = 'within' if s.within_tolerance else 'OUTSIDE'
     print(
-        f'surface finish (max - min of ε_z): {s.finish_um:.3f} µm; deviation {verdict} the '
+        f'surface finish (max - min of ε_z): {format_um(s.finish_um)} µm; deviation {verdict} the '
         f'{s.tolerance_um:g} µm tolerance tube; errors: {", ".join(result.config.errors.enabled()) or "off"}; '
         f'{result.simulated_s:.3f} s simulated in {result.wall_s:.2f} s'
     )
@@ -51,7 +51,7 @@ def print_result(result, args, title=None):
             f'cycle {f["programmed_cycle_s"]:.3f} s at F -> {f["cycle_s"]:.3f} s'
         )
     if result.config.servo == 'pid' or (result.controller and result.controller['servo'] != 'paper'):
-        print('servo following error max per axis (µm): ' + ' '.join(f'{v:.3f}' for v in result.following_error_max_um))
+        print('servo following error max per axis (µm): ' + ' '.join(map(format_um, result.following_error_max_um)))
 
 
 def cmd_sim(args) -> int:
@@ -64,15 +64,16 @@ def cmd_sim(args) -> int:
         result = simulate(config, progress=progress, keep_ticks=bool(args.plot))  # the plots need the ticks
     print_result(result, args)
     if args.plot and result.errors is not None:
-        written = write_plots(result, Path(args.plot), x_axis=args.x_axis)
+        with counted('plots', 2) as step:
+            written = write_plots(result, Path(args.plot), step, x_axis=args.x_axis)
         if not args.json:
             print('plots: ' + ', '.join(str(p) for p in written))
     return EXIT_ABORTED if result.aborted else 0
 
 
-def write_plots(result, folder: Path, x_axis: str = 'time') -> list:
+def write_plots(result, folder: Path, step=lambda: None, x_axis: str = 'time') -> list:
     """‖δ‖ and the ε_z profile with both tolerances (the surface finish's, the deviation tube's),
-    and the exaggerated path: on the cutting ticks, where the summary is taken."""
+    and the exaggerated path: on the cutting ticks, where the summary is taken. step() per figure."""
     from hexa_eval.figures import Curve, arc_length_mm, plot_errors_vs_time, plot_path_exaggerated
     from hexa_eval.studies.engine import cut_mask
 
@@ -94,9 +95,11 @@ def write_plots(result, folder: Path, x_axis: str = 'time') -> list:
         tube_um=c.tolerance_um,
         x_axis=x_axis,
     )
+    step()
     second = plot_path_exaggerated(
         p_th, position, eps, folder / f'{stem}-path.png', title=label, colour=('feed', result.feed_m_min)
     )
+    step()
     return [first, second]
 
 

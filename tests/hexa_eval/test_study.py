@@ -158,7 +158,7 @@ def test_the_report_has_every_table_verdict_and_figure(kinematic, engine, tmp_pa
     c60 = three.series['F_r 60 m/min']
     t, dev, ez = c60.t_s, c60.dev_um, c60.ez_um
     assert c60.tp_s == 0.01 and c60.colour == ('feed', 60.0)
-    assert abs(c60.s_mm[-1] - 500.0 * np.pi / 2) < 1.0  # the quarter arc, to one tick (1 mm at 60 m/min)
+    assert abs(c60.s_mm[-1] - 500.0 * np.pi / 2) < 2.0  # the quarter arc, to a tick each end (1 mm at 60 m/min)
     s = summary(kinematic, 'paper-arc', 1, 10.0, 60.0)
     assert t[0] == 0.0 and dev.max() == s.dev_max_um and ez.max() - ez.min() == s.finish_um  # the cut only
     report = write_paper_report(kinematic, tmp_path, engine=engine)

@@ -65,5 +65,8 @@ def test_the_recorder_records_every_stream_of_the_contract_but_its_own_and_the_d
 
     every = {axis_topic(s, i) for s in STREAMS for i in topics.AXES}
     assert len(every) == len(STREAMS) - 2 + 2 * 6
+    # errors is relative (SEAM17 B) while the recorder still records /hexa/...: it joins the
+    # recorded topics with the namespaces (the names branch), and leaves this exclusion then
+    every -= {topics.ERRORS}
     assert set(recorded_topics('lockstep')) == every - {topics.DIAGNOSTICS, topics.RECORDER_STATUS}
     assert set(recorded_topics('realtime')) == every - {topics.DIAGNOSTICS, topics.RECORDER_STATUS, topics.CLOCK}

@@ -150,8 +150,27 @@ STREAMS = (
         ('anyone',),
         'DIAGNOSTICS',
         '2 Hz',
-        'live metrics (µm) over the ticks evaluated so far, then the final summary; stamped with the last '
-        'tick evaluated',
+        'one status hexa/evaluator. Live: the running metrics of the cutting ticks evaluated so far as '
+        'KeyValues, units in the keys (ticks_evaluated, cutting_ticks_evaluated, finish_um, dev_max_um = max '
+        '‖δ‖, ez_abs_max_um = max |ε_z|, eps_max_um, within_tolerance, tolerance_um); then once the final '
+        'summary (hexa sim\'s keys, aborted). Level: ERROR when the plant reports a stall or a node of the '
+        'run (parameter expected_nodes) left the graph; WARN when the deviation is out of the tolerance '
+        'tube (max ‖δ‖ > tolerance_um, the summary\'s within_tolerance) or the controller aborted the run; '
+        'else OK; the message says why. Stamped with the last tick evaluated',
+    ),
+    Stream(
+        topics.ERRORS,
+        'sensor_msgs/JointState',
+        ('evaluator',),
+        ('anyone',),
+        'CONTROL',
+        'per cutting T_s',
+        "the paper's per-tick errors of each cutting tick (those the summary and the paper's figures take; "
+        'lead moves and rapids are left out), stamp = the tick, frame base: names epsilon (|ε|), epsilon_z '
+        '(ε_z), tangential (signed, + ahead), transverse, delta (‖δ‖ from the nominal curve), positions in m '
+        '(the core µm / 1e6); NaN where unknown. Sent in batches as the evaluator evaluates, every 0.1 s, '
+        'with CONTROL in both modes (no deadline: it is no control stream); PlotJuggler plots '
+        'errors/<name>/position',
     ),
     Stream(
         topics.SUMMARY,

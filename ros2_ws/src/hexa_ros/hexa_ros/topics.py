@@ -20,6 +20,7 @@ JOINT_STATES = '/hexa/joint_states'  # sensor_msgs/JointState, encoder readings 
 TRUE_JOINT_STATES = '/hexa/true_joint_states'  # sensor_msgs/JointState, true lengths at the sampling instant (plant)
 TOOL_POSE = '/hexa/tool_pose'  # geometry_msgs/PoseStamped, true tool pose (plant)
 DIAGNOSTICS = '/hexa/diagnostics'  # diagnostic_msgs/DiagnosticArray (evaluator)
+ERRORS = 'errors'  # sensor_msgs/JointState, per-tick errors in metres (evaluator; relative, SEAM17 B)
 STATUS = '/hexa/status'  # std_msgs/String JSON {state, tick, ...} (plant)
 CONFIG = '/hexa/config'  # std_msgs/String JSON SimConfig (evaluator; for hexa analyze)
 SUMMARY = '/hexa/summary'  # std_msgs/String JSON run summary (evaluator, at the end)

@@ -90,7 +90,7 @@ def node_params() -> list[tuple[str, str, list]]:
         ('path_follower', 'hexa_cnc/path_follower', list(path_follower_node.PARAMS)),
         ('servo_1 .. servo_6', 'hexa_cnc/servo', list(servo_node.PARAMS)),
         ('plant', 'hexa_plant/plant', list(plant_node.PARAMS)),
-        ('evaluator', 'hexa_eval/evaluator', list(evaluator_node.config_specs())),
+        ('evaluator', 'hexa_eval/evaluator', list(evaluator_node.node_specs())),
         ('recorder', 'hexa_eval/recorder', list(recorder_node.PARAMS)),
     ]
 

@@ -353,6 +353,8 @@ def node_plan(
                 },
             )
         )
+    # the evaluator's diagnostics: ERROR when one of the run's nodes leaves the graph mid-run
+    next(s for s in specs if s.name == 'evaluator').params['expected_nodes'] = [s.name for s in specs]
     for key, target in (replace or {}).items():
         pkg, _, exe = target.partition('/')
         if not pkg or not exe:

@@ -4,11 +4,19 @@ It reads the streams the metrics need, /hexa/tool_pose and /hexa/true_joint_stat
 those of the servos' following error, /hexa/joint_states and the set-point blocks, raw with
 reliable keep-all QoS, in batches every TAKE_PERIOD_S (hexa_ros.batch: it is not in the
 lock-step barrier), decoded by hexa_ros.wire as `hexa analyze` decodes a bag. Every
-DIAG_PERIOD_S it evaluates the ticks completed since the last report and publishes
-/hexa/diagnostics; when the plant reports 'done' and every tick it stepped has arrived it
-evaluates the whole run with hexa_eval.runner.evaluate (the function `hexa sim` and
-`hexa analyze` use) and publishes /hexa/summary (JSON, transient_local). It also publishes
-the run's SimConfig on /hexa/config so a bag alone can be analysed.
+EVAL_PERIOD_S it evaluates the ticks completed since (hexa_eval.live: the rows `hexa sim`
+computes, chunk by chunk) and publishes their errors on `errors` (sensor_msgs/JointState, one
+message per cutting tick stamped with it, positions in metres: |ε|, ε_z, ε_tang, ε_trans, ‖δ‖);
+every DIAG_PERIOD_S it publishes the running metrics on /hexa/diagnostics. When the plant
+reports 'done' and every tick it stepped has arrived it evaluates the rest, and the summary over
+the whole run (hexa_eval.live.LiveEvaluation.finish: runner.evaluate's, bit for bit) goes out on
+/hexa/summary (JSON, transient_local) and in the final diagnostics. It also publishes the run's
+SimConfig on /hexa/config so a bag alone can be analysed.
+
+The diagnostics' level tells the truth (hexa_eval.live.health): ERROR when the plant reports a
+stall or a node of the run (parameter expected_nodes, which the launcher sets) left the graph;
+WARN when the deviation left the tolerance tube (so far, or over the run) or the controller
+aborted the run; OK otherwise.
 
 A run the controller aborted (the plant's 'done' names the servos that ended it, ended_by)
 is evaluated over the ticks before the abort once the abort itself (/hexa/abort) has arrived;
@@ -17,7 +25,7 @@ the summary then holds it, and no summary values when no cutting tick ran."""
 from __future__ import annotations
 
 import json
-import math
+import struct
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -31,9 +39,11 @@ from trajectory_msgs.msg import JointTrajectory
 
 from hexa_cam.feed_plan import FEED_PLAN_LIMIT
 from hexa_common.limits import AXIS_LIMITS, GAIN_LIMITS, SIM_LIMITS
+from hexa_common.timegrid import NS_PER_S
 from hexa_eval.bag import RunResult, TickStreams, task_feed_m_min
 from hexa_eval.exceptions import BagError, MetricsError
-from hexa_eval.runner import SimConfig, _cut_path, _plan_report, evaluate, evaluate_partial, prepare
+from hexa_eval.live import ERROR_NAMES, LiveEvaluation, NodeWatch, health, ready_stamps, running_metrics
+from hexa_eval.runner import SimConfig, _cut_path, _plan_report, prepare
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros import conversions, qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
@@ -42,7 +52,16 @@ from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
+EVAL_PERIOD_S = 0.1  # the errors topic trails the plant by at most this (and a block's poses)
 DIAG_PERIOD_S = 0.5
+#: Diagnostic levels by hexa_eval.live's (OK, WARN, ERROR).
+LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+EXPECTED_NODES = ParamSpec(
+    'expected_nodes',
+    [''],  # a string list ROS can type ([] it cannot); '' names no node
+    "the run's nodes (names in this node's namespace; the launcher lists its plan): one that leaves "
+    'the graph during the run is an ERROR in the diagnostics',
+)
 NONE_SENTINEL = -1.0  # ROS parameters cannot be None: -1 means "not set" (no limit row admits it)
 NONE_TEXT = ''  # the same for a text field (no text row admits an empty string)
 #: The limit rows of SimConfig's fields and of its groups' (hexa_common.limits, hexa_plant.errors).
@@ -78,6 +97,11 @@ def config_specs(default: SimConfig | None = None) -> list[ParamSpec]:
     return specs
 
 
+def node_specs() -> list[ParamSpec]:
+    """Every parameter the node declares: SimConfig's and its own (expected_nodes)."""
+    return config_specs() + [EXPECTED_NODES]
+
+
 def _unset(limit):
     """The "not set" value of a nullable row's parameter (None for a row that must be set)."""
     if not limit.nullable:
@@ -105,9 +129,10 @@ def flatten_config(config: SimConfig) -> dict:
 
 
 def unflatten_config(values: dict) -> SimConfig:
+    """The SimConfig of the node's parameter values (its own, expected_nodes, left out)."""
     doc = {}
     optional = {f for f, v in SimConfig().to_dict().items() if v is None}
-    values = dict(values)
+    values = {k: v for k, v in values.items() if k != EXPECTED_NODES.name}
     auto = values.pop('feed_plan', 'programmed') == 'auto'
     for name, value in values.items():
         if '.' in name:
@@ -123,24 +148,54 @@ def unflatten_config(values: dict) -> SimConfig:
     return SimConfig.from_dict(doc)
 
 
+class ErrorsWriter:
+    """The errors topic's sensor_msgs/JointState as bytes: a message serialized once by rclpy (its
+    frame, the five names, five positions, no velocity or effort), whose stamp and positions are
+    packed in per tick, one struct.pack (building and publishing a message object costs about
+    three times a raw publish). Units are the caller's: metres."""
+
+    _SEC, _NSEC = 0x1EADBEEF, 0x2BADCAFE  # sentinels located in the template (nanosec < 1e9)
+    _POS = (1.0625, -2.125, 3.25, -4.5, 5.75)
+
+    def __init__(self, frame_id: str) -> None:
+        from rclpy.serialization import serialize_message
+
+        probe = JointState(name=list(ERROR_NAMES), position=list(self._POS))
+        probe.header.frame_id = frame_id
+        probe.header.stamp.sec, probe.header.stamp.nanosec = self._SEC, self._NSEC
+        data = bytes(serialize_message(probe))
+        at = data.index(struct.pack('<iI', self._SEC, self._NSEC))  # little-endian CDR (x86, arm)
+        ap = data.index(struct.pack('<5d', *self._POS))
+        self._struct = struct.Struct(f'<{at}siI{ap - at - 8}s5d{len(data) - ap - 40}s')
+        self._head, self._mid, self._tail = data[:at], data[at + 8 : ap], data[ap + 40 :]
+
+    def write(self, stamp_ns: int, values_m) -> bytes:
+        sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+        return self._struct.pack(self._head, sec, nanosec, self._mid, *values_m, self._tail)
+
+
 class Evaluator(Node):
     def __init__(self, **kwargs):
         super().__init__('evaluator', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
-        values = declare_all(self, config_specs())
+        values = declare_all(self, node_specs())
+        expected = values[EXPECTED_NODES.name] or []  # an empty YAML list reads as unset (None)
         self.config = unflatten_config(values)
         self.prep = prepare(self.config)
         self.n_ticks = self.prep.n_ticks
         self.streams = TickStreams()
+        self.live = LiveEvaluation(self.prep)
         self.status = None  # the plant's last /hexa/status (tick grid, final counts)
+        self.stall = None  # the plant's status while it reports 'stalled'
         self.summary = None
         self.result = None
         self.abort = None  # the controller's abort (/hexa/abort), if one
-        self._live_upto = None  # last stamp evaluated live
-        self._live = {}
+        self.watch = NodeWatch(n for n in expected if n and n != self.get_name())
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self._pub_errors = self.create_publisher(JointState, topics.ERRORS, qos.CONTROL)
+        self._write_errors = ErrorsWriter(conversions.BASE_FRAME)
         self._pub_config.publish(String(data=json.dumps(self.config.to_dict())))
         streams = [
             (PoseStamped, topics.TOOL_POSE),
@@ -155,6 +210,7 @@ class Evaluator(Node):
         self.create_subscription(String, topics.ABORT, self._on_abort, qos.TABLE)
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self._timer = create_timer(self, DIAG_PERIOD_S, self._diagnose, clock=steady)
+        self._eval_timer = create_timer(self, EVAL_PERIOD_S, self._evaluate, clock=steady)
         self._take_timer = create_timer(self, TAKE_PERIOD_S, self._take, clock=steady)
 
     def _take(self) -> None:
@@ -170,6 +226,11 @@ class Evaluator(Node):
         doc = json.loads(msg.data)
         if self.status is None or self.status.get('state') != 'done':
             self.status = doc
+            stall = doc if doc.get('state') == 'stalled' else None
+            changed = (stall is None) != (self.stall is None)
+            self.stall = stall
+            if changed and self.summary is None:  # said at once, not at the next report
+                self._diagnose()
         self._maybe_finish()
 
     def _on_abort(self, msg: String) -> None:
@@ -188,8 +249,29 @@ class Evaluator(Node):
             self.config.T_p_s,
             self.config.T_s_s,
             stamps=stamps,
+            every_tick=stamps is None and st.get('mode', 'lockstep') == 'lockstep',
+        )
+
+    def _publish_errors(self, rows) -> None:
+        write, publish = self._write_errors.write, self._pub_errors.publish
+        for stamp, values in zip(rows.stamps_ns.tolist(), rows.values_m.tolist()):
+            publish(write(stamp, values))
+
+    def _evaluate(self) -> None:
+        """The ticks completed since the last call: their errors out on the errors topic."""
+        st = self.status
+        if self.summary is not None or st is None or 't0_ns' not in st or self.streams.duplicates:
+            return
+        T_s_ns = int(st['T_s_ns'])
+        stamps = ready_stamps(
+            self.streams.pose,
+            self.streams.sampled,
+            self.live.next_stamp(int(st['t0_ns']), T_s_ns),
+            T_s_ns,
             every_tick=st.get('mode', 'lockstep') == 'lockstep',
         )
+        if stamps:
+            self._publish_errors(self.live.advance(self._ticks(stamps), stamps))
 
     def _maybe_finish(self) -> None:
         st = self.status
@@ -210,11 +292,13 @@ class Evaluator(Node):
             return
         try:
             ticks = self._ticks()
-            errors, summary = evaluate_partial(self.prep, ticks) if aborted else evaluate(self.prep, ticks)
+            errors, summary, rows = self.live.finish(ticks, self.streams.stamps(), aborted=aborted)
         except (BagError, MetricsError) as exc:  # published, so the launcher can name it
             self.summary = False
             self._pub_summary.publish(String(data=json.dumps({'error': f'evaluator: {exc}'})))
+            self._publish_diag({}, (DiagnosticStatus.ERROR, f'evaluator: {exc}'), final=True)
             return
+        self._publish_errors(rows)
         self.result = RunResult.from_status(
             self.config, ticks, errors, summary, st, 0.0, task_feed_m_min(self.prep.task)
         )
@@ -242,42 +326,30 @@ class Evaluator(Node):
             final.update(
                 missed_cycles=self.result.missed_cycles_total, missed_cycle_share=self.result.missed_cycle_share
             )
-        self._publish_diag(final, final=True)
+        self._publish_diag(final, self._health(running_metrics(summary, self.live.tolerance_um)), final=True)
+
+    def _health(self, metrics: dict) -> tuple:
+        level, message = health(metrics, abort=self.abort, stall=self.stall, dead=tuple(self.watch.dead))
+        return LEVELS[level], message
 
     def _diagnose(self) -> None:
-        """Live figures over the ticks complete since the last report (cutting ticks only)."""
-        if self.summary is not None or self.status is None or 't0_ns' not in self.status:
+        """Live diagnostics: the running metrics of the cutting ticks evaluated so far, and the
+        level they, the plant's status and the graph give."""
+        if self.summary is not None:
             return
-        stamps = [s for s in self.streams.stamps() if self._live_upto is None or s > self._live_upto]
-        if len(stamps) < 2:
-            return
-        try:
-            _, chunk = evaluate(self.prep, self._ticks(stamps))
-        except (BagError, MetricsError):  # no cutting tick in this stretch (lead moves)
-            chunk = None
-        self._live_upto = stamps[-1]
-        self._live['ticks'] = self._live.get('ticks', 0) + len(stamps)
-        c = chunk.to_dict() if chunk is not None else {}
-        for key in ('eps_max_um', 'ez_max_um', 'dev_max_um'):
-            if c.get(key) is not None:
-                self._live[key] = max(self._live.get(key, -math.inf), c[key])
-        for key in ('eps_min_um', 'ez_min_um'):
-            if c.get(key) is not None:
-                self._live[key] = min(self._live.get(key, math.inf), c[key])
-        self._publish_diag(self._live, final=False)
+        mine = self.get_namespace()
+        self.watch.update(name for name, ns in self.get_node_names_and_namespaces() if ns == mine)
+        metrics = self.live.running()
+        self._publish_diag(metrics, self._health(metrics), final=False)
 
-    def _publish_diag(self, values: dict, final: bool) -> None:
-        done = self._live.get('ticks', 0)
-        st = DiagnosticStatus(
-            level=DiagnosticStatus.OK,
-            name='hexa/evaluator',
-            hardware_id='hexa',
-            message='run summary' if final else f'live, {done} of {self.n_ticks} ticks',
-        )
+    def _publish_diag(self, values: dict, verdict: tuple, final: bool) -> None:
+        level, said = verdict
+        what = 'run summary' if final else f'live, {self.live.n_evaluated} of {self.n_ticks} ticks'
+        st = DiagnosticStatus(level=level, name='hexa/evaluator', hardware_id='hexa', message=f'{what}: {said}')
         st.values = [KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[st])
         # stamped with the last tick evaluated: the run's own time, whatever the mode
-        last = max(self.streams.stamps(), default=0) if final else (self._live_upto or 0)
+        last = self.live.stamps[-1] if self.live.stamps else 0
         arr.header.stamp = conversions.time_msg(last)
         self._pub_diag.publish(arr)
 

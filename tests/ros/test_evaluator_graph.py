@@ -59,16 +59,24 @@ TRIP = textwrap.dedent(
 )
 
 
+def run_namespace() -> str:
+    """The namespace a run's nodes start in: the one the plan's --ros-args give them (none: '/')."""
+    spec = next(s for s in node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None) if s.name == 'evaluator')
+    args = ros_args(spec, Path('evaluator.yaml'))
+    return next((a.split(':=', 1)[1] for a in args if a.startswith('__ns:=')), '/')
+
+
 class Probe:
     """A node on the run's domain, in its own context and thread, that keeps every errors message
-    and every diagnostics status. It subscribes where the evaluator publishes: a relative topic
-    in the evaluator's namespace, once the evaluator is in the graph (the errors topic's history
-    brings the ticks sent before; the first live diagnostics may be missed)."""
+    and every diagnostics status, subscribed before the run starts where the evaluator publishes
+    (a relative topic in the run's namespace)."""
 
     def __init__(self, domain_id: int):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
         from rclpy.node import Node
+        from sensor_msgs.msg import JointState
 
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -76,7 +84,11 @@ class Probe:
         self.errors = []  # (stamp_ns, frame_id, names, positions)
         self.diagnostics = []  # (stamp_ns, level, message, {key: value})
         self.lock = threading.Lock()
-        self._subscribed = False
+        ns = run_namespace()
+        self.node.create_subscription(JointState, self._full(topics.ERRORS, ns), self._on_errors, qos.OBSERVER)
+        self.node.create_subscription(
+            DiagnosticArray, self._full(topics.DIAGNOSTICS, ns), self._on_diagnostics, qos.DIAGNOSTICS
+        )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -84,20 +96,6 @@ class Probe:
     @staticmethod
     def _full(name: str, namespace: str) -> str:
         return name if name.startswith('/') else f'{namespace.rstrip("/")}/{name}'
-
-    def _subscribe(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import JointState
-
-        found = [ns for name, ns in self.node.get_node_names_and_namespaces() if name == 'evaluator']
-        if not found:
-            return
-        ns = found[0]
-        self.node.create_subscription(JointState, self._full(topics.ERRORS, ns), self._on_errors, qos.OBSERVER)
-        self.node.create_subscription(
-            DiagnosticArray, self._full(topics.DIAGNOSTICS, ns), self._on_diagnostics, qos.DIAGNOSTICS
-        )
-        self._subscribed = True
 
     def _on_errors(self, msg) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -117,8 +115,6 @@ class Probe:
         executor = SingleThreadedExecutor(context=self.ctx)
         executor.add_node(self.node)
         while not self._stop.is_set():
-            if not self._subscribed:
-                self._subscribe()
             executor.spin_once(timeout_sec=0.02)
         executor.shutdown()
 
@@ -133,7 +129,9 @@ class Probe:
             time.sleep(0.02)
 
     def final(self):
-        return self.wait(lambda p: next((d for d in p.diagnostics if d[2].startswith('run summary')), None))
+        got = self.wait(lambda p: next((d for d in p.diagnostics if d[2].startswith('run summary')), None))
+        assert got is not None, f'no final diagnostics: {len(self.diagnostics)} live, {len(self.errors)} errors'
+        return got
 
     def close(self) -> None:
         import rclpy

@@ -194,7 +194,8 @@ def test_health_is_error_for_a_stall_or_a_dead_node_warn_out_of_tolerance_or_abo
     assert health(unknown) == (WARN, 'out of tolerance: no deviation known against 10 µm')
     abort = {'code': 'following_error', 'message': 'joint 3 following error', 'tick': 60, 't_s': 0.06}
     level, text = health(within, abort=abort)
-    assert level == WARN and text == 'aborted by the controller (following_error): joint 3 following error at tick 60 (t = 0.0600 s)'
+    assert level == WARN
+    assert text == 'aborted by the controller (following_error): joint 3 following error at tick 60 (t = 0.0600 s)'
     stall = {'state': 'stalled', 'tick': 41, 'idle_s': 5.2, 'waiting_for': ['servo_3']}
     level, text = health(outside, abort=abort, stall=stall, dead=('servo_3',))
     assert level == ERROR

@@ -4,7 +4,6 @@ WARN out of it or when the controller aborted, ERROR when a node of the run dies
 then stalls), the running metrics live and the summary at the end. A probe node in its own
 context reads both topics as any ROS 2 tool would (standard message types, no hexa decoder)."""
 
-import dataclasses
 import json
 import os
 import signal
@@ -61,8 +60,8 @@ TRIP = textwrap.dedent(
 
 def run_namespace() -> str:
     """The namespace a run's nodes start in: the one the plan's --ros-args give them (none: '/')."""
-    spec = next(s for s in node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None) if s.name == 'evaluator')
-    args = ros_args(spec, Path('evaluator.yaml'))
+    plan = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None)
+    args = ros_args(next(s for s in plan if s.name == 'evaluator'), Path('evaluator.yaml'))
     return next((a.split(':=', 1)[1] for a in args if a.startswith('__ns:=')), '/')
 
 
@@ -106,8 +105,9 @@ class Probe:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         for s in msg.status:
             values = {kv.key: json.loads(kv.value) for kv in s.values}
+            level = s.level[0] if isinstance(s.level, bytes) else s.level  # a ROS byte: bytes of one
             with self.lock:
-                self.diagnostics.append((stamp, s.level[0] if isinstance(s.level, bytes) else s.level, s.message, values))
+                self.diagnostics.append((stamp, level, s.message, values))
 
     def _spin(self) -> None:
         from rclpy.executors import SingleThreadedExecutor

@@ -145,9 +145,7 @@ class LiveEvaluation:
         self._acc.add(cutting_rows(errors, cutting))
         return ErrorRows.of(stamps, errors, cutting)
 
-    def finish(
-        self, ticks: Ticks, stamps_ns, *, aborted: bool
-    ) -> tuple[TickErrors | None, Summary | None, ErrorRows]:
+    def finish(self, ticks: Ticks, stamps_ns, *, aborted: bool) -> tuple[TickErrors | None, Summary | None, ErrorRows]:
         """The run's errors and summary over all its ticks (``ticks``, stamps_ns: the whole run),
         as runner.evaluate (aborted: evaluate_partial) gives them, and the rows not published yet.
         The ticks not evaluated yet are evaluated now; should the ticks evaluated live not be the

@@ -153,9 +153,9 @@ STREAMS = (
         'one status hexa/evaluator. Live: the running metrics of the cutting ticks evaluated so far as '
         'KeyValues, units in the keys (ticks_evaluated, cutting_ticks_evaluated, finish_um, dev_max_um = max '
         '‖δ‖, ez_abs_max_um = max |ε_z|, eps_max_um, within_tolerance, tolerance_um); then once the final '
-        'summary (hexa sim\'s keys, aborted). Level: ERROR when the plant reports a stall or a node of the '
+        "summary (hexa sim's keys, aborted). Level: ERROR when the plant reports a stall or a node of the "
         'run (parameter expected_nodes) left the graph; WARN when the deviation is out of the tolerance '
-        'tube (max ‖δ‖ > tolerance_um, the summary\'s within_tolerance) or the controller aborted the run; '
+        "tube (max ‖δ‖ > tolerance_um, the summary's within_tolerance) or the controller aborted the run; "
         'else OK; the message says why. Stamped with the last tick evaluated',
     ),
     Stream(

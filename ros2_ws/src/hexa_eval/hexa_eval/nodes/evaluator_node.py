@@ -190,6 +190,7 @@ class Evaluator(Node):
         self.summary = None
         self.result = None
         self.abort = None  # the controller's abort (/hexa/abort), if one
+        self._broken = False  # ticks the live evaluation refused: left to the final one
         self.watch = NodeWatch(n for n in expected if n and n != self.get_name())
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
@@ -260,7 +261,7 @@ class Evaluator(Node):
     def _evaluate(self) -> None:
         """The ticks completed since the last call: their errors out on the errors topic."""
         st = self.status
-        if self.summary is not None or st is None or 't0_ns' not in st or self.streams.duplicates:
+        if self.summary is not None or st is None or 't0_ns' not in st or self.streams.duplicates or self._broken:
             return
         T_s_ns = int(st['T_s_ns'])
         stamps = ready_stamps(
@@ -270,8 +271,14 @@ class Evaluator(Node):
             T_s_ns,
             every_tick=st.get('mode', 'lockstep') == 'lockstep',
         )
-        if stamps:
-            self._publish_errors(self.live.advance(self._ticks(stamps), stamps))
+        if not stamps:
+            return
+        try:
+            rows = self.live.advance(self._ticks(stamps), stamps)
+        except (BagError, MetricsError):  # bad ticks (non-finite): the final evaluation says it, once
+            self._broken = True
+            return
+        self._publish_errors(rows)
 
     def _maybe_finish(self) -> None:
         st = self.status

@@ -225,7 +225,7 @@ def test_an_aborting_controller_warns_with_the_abort(probe_domain, tmp_path, mon
         f'(t = {sim.abort["t_s"]:.4f} s)'
     )
     assert values['aborted'] == sim.abort and values['finish_um'] == sim.summary.finish_um
-    assert len(probe.errors) == TRIP_TICK  # the ticks before the abort
+    assert probe.wait(lambda p: len(p.errors) >= TRIP_TICK, 5.0) and len(probe.errors) == TRIP_TICK  # before it
 
 
 def _start(specs, files, env, logs: Path) -> dict:

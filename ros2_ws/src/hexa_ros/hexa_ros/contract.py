@@ -168,7 +168,7 @@ STREAMS = (
         "the paper's per-tick errors of each cutting tick (those the summary and the paper's figures take; "
         'lead moves and rapids are left out), stamp = the tick, frame base: names epsilon (|ε|), epsilon_z '
         '(ε_z), tangential (signed, + ahead), transverse, delta (‖δ‖ from the nominal curve), positions in m '
-        '(the core µm / 1e6); NaN where unknown. Sent in batches as the evaluator evaluates, every 0.1 s, '
+        '(the core µm / 1e6); NaN where unknown. Sent in batches as the evaluator evaluates, every 0.25 s, '
         'with CONTROL in both modes (no deadline: it is no control stream); PlotJuggler plots '
         'errors/<name>/position',
     ),

@@ -52,7 +52,11 @@ from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
 
-EVAL_PERIOD_S = 0.1  # the errors topic trails the plant by at most this (and a block's poses)
+# The errors topic trails the plant by at most this (and a block's poses). An evaluation costs ~3 ms
+# whatever its size (numpy calls per chunk, hexa_cam's task functions): 4 a second keep it near 1 % of
+# a core at any tick rate (bench/bench_evaluator.py, paper line: 10 a second cost the evaluator 40 %
+# more CPU than main's live-then-whole evaluation; 4 a second, within the noise).
+EVAL_PERIOD_S = 0.25
 DIAG_PERIOD_S = 0.5
 #: Diagnostic levels by hexa_eval.live's (OK, WARN, ERROR).
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)

@@ -22,7 +22,7 @@ from hexa_eval.graph.plan import START_ORDER, executable_path, node_plan, ros_ar
 from hexa_eval.live import ERROR_FIELDS, ERROR_NAMES
 from hexa_eval.runner import SimConfig, simulate
 from hexa_ros import conversions, qos, topics
-from hexa_ros.env import fresh_domain_id, run_environment
+from hexa_ros.env import apply_loopback_defaults, fresh_domain_id, run_environment
 
 SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
 OK, WARN, ERROR = 0, 1, 2
@@ -77,6 +77,7 @@ class Probe:
         from rclpy.node import Node
         from sensor_msgs.msg import JointState
 
+        apply_loopback_defaults()  # before the context: the graph's loopback-only DDS profile, as run_graph's
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = Node('evaluator_probe', context=self.ctx)
@@ -184,12 +185,13 @@ def test_the_errors_topic_is_hexa_sims_errors_in_metres_and_an_ok_run_says_ok(pr
 
 
 def test_a_run_out_of_tolerance_warns_live_and_at_the_end(probe_domain, tmp_path):
-    """--set tolerance_um=0.5 (composed, with a bag): the deviation leaves the tube early, the
-    live diagnostics turn WARN with it and the final one says by how much."""
+    """--set tolerance_um=0.5 (with a bag): the deviation leaves the tube early, the live
+    diagnostics turn WARN with it and the final one says by how much. (One process per node: a
+    probe in the process of a composed run at times matched none of its publishers.)"""
     probe, domain = probe_domain
     config = SimConfig(task=SHORT_LINE, tolerance_um=0.5)
     sim = simulate(config, keep_ticks=False)
-    graph = run_graph(config, composed=True, domain_id=domain, bag_dir=tmp_path / 'bag')
+    graph = run_graph(config, domain_id=domain, bag_dir=tmp_path / 'bag')
     assert graph.summary == sim.summary and not sim.summary.within_tolerance
     stamp, level, message, values = probe.final()
     assert level == WARN
@@ -210,11 +212,12 @@ def test_an_aborting_controller_warns_with_the_abort(probe_domain, tmp_path, mon
         'name: trips\nservo: hexa_eval_trip:TripAt\nservo_params: {kp_1_s: 300, ki_1_s2: 0, kd: 0, kff: 1}\n'
     )
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv('PYTHONPATH', str(tmp_path) + ':' + os.environ.get('PYTHONPATH', ''))  # the servo processes
     probe, domain = probe_domain
     config = SimConfig(task=SHORT_LINE, tolerance_um=50.0, controller=str(tmp_path / 'trip.yaml'))
     try:
         sim = simulate(config)
-        graph = run_graph(config, composed=True, domain_id=domain)
+        graph = run_graph(config, domain_id=domain)
     finally:
         sys.modules.pop('hexa_eval_trip', None)
     assert graph.abort == sim.abort and graph.abort['tick'] == TRIP_TICK

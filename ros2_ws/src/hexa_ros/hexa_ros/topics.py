@@ -30,6 +30,7 @@ JOINT_STATES = 'joint_states'  # sensor_msgs/JointState, encoder readings (plant
 TRUE_JOINT_STATES = 'true_joint_states'  # sensor_msgs/JointState, true lengths at the sampling instant (plant)
 TOOL_POSE = 'tool_pose'  # geometry_msgs/PoseStamped, true tool pose (plant)
 DIAGNOSTICS = 'diagnostics'  # diagnostic_msgs/DiagnosticArray (evaluator)
+ERRORS = 'errors'  # sensor_msgs/JointState, per-tick errors in metres (evaluator)
 STATUS = 'status'  # std_msgs/String JSON {state, tick, ...} (plant)
 CONFIG = 'config'  # std_msgs/String JSON SimConfig (evaluator; for hexa analyze)
 SUMMARY = 'summary'  # std_msgs/String JSON run summary (evaluator, at the end)

@@ -201,6 +201,7 @@ def recorded_topics(mode: str, viz: bool = True) -> list[str]:
             topics.JOINT_STATES,
             topics.TRUE_JOINT_STATES,
             topics.TOOL_POSE,
+            topics.ERRORS,
         ]
         + per_axis
         + ([topics.CLOCK] if mode == 'lockstep' else [])
@@ -407,6 +408,8 @@ def node_plan(
                 },
             )
         )
+    # the evaluator's diagnostics: ERROR when one of the run's nodes leaves the graph mid-run
+    next(s for s in specs if s.name == 'evaluator').params['expected_nodes'] = [s.name for s in specs]
     for s in specs:  # core units -> the nodes' SI parameters, through each node's own rows
         s.params = ros_parameters(s.params, node_specs(s.name))
         s.namespace = ns

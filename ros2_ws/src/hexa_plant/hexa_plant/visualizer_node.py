@@ -70,10 +70,7 @@ PARAMS = [
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', "built-in machine name or machine YAML path (the plant's)"),
     ParamSpec.of('seed', SIM_LIMITS['seed'], 0, "seed of the configuration error draw (the plant's)"),
     ParamSpec.of(
-        'errors.oa_max_mm',
-        ERROR_LIMITS['oa_max_mm'],
-        0.0,
-        "base joint position error (the plant's), uniform(±max) [m]",
+        'errors.oa_max_mm', ERROR_LIMITS['oa_max_mm'], 0.0, "base joint position error (the plant's), uniform(±max) [m]"
     ),
     ParamSpec.of(
         'errors.cb_max_mm',

@@ -73,7 +73,7 @@ def test_the_3d_panel_shows_the_markers_and_the_path_in_the_frame_tree_from_base
         assert settings['visible'] is True
     types = {known[t] for t in panel['topics']}
     assert types == {'visualization_msgs/msg/MarkerArray', 'nav_msgs/msg/Path', TF_TYPE}
-    assert resolved(topics.beside_tool_pose(topics.MARKERS)) in panel['topics']
+    assert resolved(topics.MARKERS) in panel['topics']
     assert {k.removeprefix('frame:') for k in panel['transforms']} == {vis.BASE, vis.PLATFORM, vis.TOOL}
     assert panel['layers']['grid']['frameId'] == vis.BASE
 

@@ -151,7 +151,7 @@ def test_process_graph_bag_has_every_tick_and_analyze_matches(process_run):
     assert sorted(poses) == poses and len(set(np.diff(poses))) == 1 and np.diff(poses)[0] == 1_000_000
     for topic in ('/hexa/true_joint_states', '/hexa/joint_states', '/hexa/axis_3/command'):
         assert set(poses) <= set(stamps(bag, topic)), topic  # every tick on every stream
-    clocks = set(stamps(bag, '/clock'))
+    clocks = set(stamps(bag, '/hexa/clock'))  # /clock, remapped into the run's namespace
     assert set(poses) <= clocks and len(clocks) == n + 1  # /clock: ticks 0..n, one T_s apart
     again = analyze_bag(bag)
     assert again.summary.to_dict() == result.summary.to_dict()  # hexa analyze == evaluator, exactly
@@ -282,7 +282,7 @@ def test_ctrl_c_to_hexa_run_stops_every_node_and_leaves_a_valid_bag(tmp_path):
     )
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('ctrl_c_probe', context=ctx)
+    node = rclpy.create_node('ctrl_c_probe', context=ctx, namespace=topics.DEFAULT_NAMESPACE)  # hexa run's
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     seen = {}
@@ -394,7 +394,10 @@ def contract_qos(topic, mode, config):
     from hexa_ros import topics as names
     from hexa_ros.contract import STREAMS, axis_topic
 
-    rows = [s for s in STREAMS if topic in {axis_topic(s, i) for i in names.AXES}]
+    def in_bag(name):  # hexa run's full names: relative topics in /hexa, /clock remapped there
+        return names.clock_topic(names.DEFAULT_NAMESPACE) if name == names.CLOCK else names.full_name('hexa', name)
+
+    rows = [s for s in STREAMS if topic in {in_bag(axis_topic(s, i)) for i in names.AXES}]
     if not rows:
         return None
     (row,) = rows
@@ -462,7 +465,7 @@ def test_the_lockstep_bag_reads_in_mcap_and_rosbags_logged_in_sim_time_with_the_
             else:
                 assert 0 <= t <= end_ns, topic  # a JSON string: the latest stamp received before it
     assert [t for t, _ in seen['mcap']['/hexa/tool_pose']] == [t0 + k * T_s for k in range(n)]
-    assert [t for t, _ in seen['mcap']['/clock']][-1] == end_ns
+    assert [t for t, _ in seen['mcap']['/hexa/clock']][-1] == end_ns
     assert seen['mcap']['/hexa/summary'][0][0] >= t0  # received once the run had ticked
     # the bag spans sim time: 0 (the tables' stamps) .. tick n, not the wall-clock seconds it took
     assert seen['meta']['starting_time']['nanoseconds_since_epoch'] == 0
@@ -473,7 +476,7 @@ def test_the_realtime_bag_reads_in_mcap_and_rosbags_logged_at_reception_with_the
     result, bag, slow, (wall0, wall1) = realtime_run
     seen = read_independently(bag)
     assert_reads_like_a_rosbag2_bag(seen, 'realtime', slow)
-    assert '/clock' not in seen['counts']
+    assert '/hexa/clock' not in seen['counts'] and '/clock' not in seen['counts']
     for topic, pairs in seen['mcap'].items():
         assert all(wall0 <= t <= wall1 for t, _ in pairs), topic  # reception times: the run's wall clock
     # a pose is received after the plant stepped its tick (its stamp, a wall time here)
@@ -544,8 +547,8 @@ from trajectory_msgs.msg import JointTrajectory
 rclpy.init(args=sys.argv)
 node = Node('servo')
 axis = node.declare_parameter('axis', 1).value
-T_s = node.declare_parameter('T_s_s', 0.001).value
-T_p = node.declare_parameter('T_p_s', 0.010).value
+T_s = node.declare_parameter('ts_s', 0.001).value
+T_p = node.declare_parameter('tp_s', 0.010).value
 for name in ('servo', 'kp_1_s', 'ki_1_s2', 'kd', 'kff', 'mode'):
     kind = rclpy.Parameter.Type.STRING if name in ('servo', 'mode') else rclpy.Parameter.Type.DOUBLE
     node.declare_parameter(name, kind)
@@ -555,7 +558,7 @@ qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4096, reliability=Reliab
                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 blocks, measured, state = {{}}, set(), {{'next': 0, 'fired': -1, 'done': False}}
 ns = lambda st: st.sec * 10**9 + st.nanosec
-pub = node.create_publisher(JointState, f'/hexa/axis_{{axis}}/command', qos)
+pub = node.create_publisher(JointState, f'axis_{{axis}}/command', qos)  # relative: the run's namespace
 
 def pump():
     while not state['done'] and state['next'] <= state['fired']:
@@ -580,8 +583,8 @@ def on_js(m):
 def on_timer():
     state['fired'] = max(state['fired'], (node.get_clock().now().nanoseconds - t0) // T_s_ns); pump()
 
-node.create_subscription(JointTrajectory, f'/hexa/axis_{{axis}}/setpoint', on_block, qos)
-node.create_subscription(JointState, '/hexa/joint_states', on_js, qos)
+node.create_subscription(JointTrajectory, f'axis_{{axis}}/setpoint', on_block, qos)
+node.create_subscription(JointState, 'joint_states', on_js, qos)
 node.create_timer(T_s, on_timer)
 try:
     rclpy.spin(node)

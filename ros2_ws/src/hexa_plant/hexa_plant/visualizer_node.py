@@ -70,16 +70,13 @@ PARAMS = [
     ParamSpec.of('machine', SIM_LIMITS['machine'], 'paper', "built-in machine name or machine YAML path (the plant's)"),
     ParamSpec.of('seed', SIM_LIMITS['seed'], 0, "seed of the configuration error draw (the plant's)"),
     ParamSpec.of(
-        'errors.oa_max_mm',
-        ERROR_LIMITS['oa_max_mm'],
-        0.0,
-        "base joint position error (the plant's), uniform(±max) [mm]",
+        'errors.oa_max_mm', ERROR_LIMITS['oa_max_mm'], 0.0, "base joint position error (the plant's), uniform(±max) [m]"
     ),
     ParamSpec.of(
         'errors.cb_max_mm',
         ERROR_LIMITS['cb_max_mm'],
         0.0,
-        "platform joint position error (the plant's), uniform(±max) [mm]",
+        "platform joint position error (the plant's), uniform(±max) [m]",
     ),
     ParamSpec('rate_hz', DEFAULT_RATE_HZ, 'marker frames per second of sim time (tool pose stamps)', low=0.1, high=1e4),
     ParamSpec(
@@ -270,7 +267,7 @@ class Visualizer(Node):
         self._origin = self._last_bucket = None
         self._markers = MarkerBuilder(self.machine, self.frames[vis.BASE])
         self._writer = None  # MarkerWriter, from the first scene (its shape fixes the byte offsets)
-        self._pub = self.create_publisher(MarkerArray, topics.beside_tool_pose(topics.MARKERS), MARKERS_QOS)
+        self._pub = self.create_publisher(MarkerArray, topics.MARKERS, MARKERS_QOS)
         self._tf = self._tf_static = None
         if TFMessage is not None:
             self._tf = self.create_publisher(TFMessage, TF_TOPIC, qos.CONTROL)

@@ -118,7 +118,7 @@ STREAMS = (
         'parameter fkp_batch:=tick sends each with its tick',
     ),
     Stream(
-        topics.beside_tool_pose(topics.MARKERS),
+        topics.MARKERS,
         'visualization_msgs/MarkerArray',
         ('visualizer',),
         ('bag', 'a 3-D view'),
@@ -136,9 +136,10 @@ STREAMS = (
         ('all',),
         'CLOCK',
         'per T_s',
-        "lock-step only (rclpy's TimeSource reads it best-effort depth 1): tick k+1 published only after "
-        "every input of tick k+1 that tick k produces (the servos' /hexa/joint_states k), so the outputs "
-        'only observers read (true joint states, tool poses) follow it; republished every 50 ms while waiting',
+        "lock-step only, remapped to <ns>/clock (rclpy's TimeSource reads it best-effort depth 1): tick k+1 "
+        "published only after every input of tick k+1 that tick k produces (the servos' joint_states k), so "
+        'the outputs only observers read (true joint states, tool poses) follow it; republished every 50 ms '
+        'while waiting',
     ),
     Stream(
         topics.STATUS,
@@ -162,8 +163,27 @@ STREAMS = (
         ('anyone',),
         'DIAGNOSTICS',
         '2 Hz',
-        'live metrics (µm) over the ticks evaluated so far, then the final summary; stamped with the last '
-        'tick evaluated',
+        'one status hexa/evaluator. Live: the running metrics of the cutting ticks evaluated so far as '
+        'KeyValues, units in the keys (ticks_evaluated, cutting_ticks_evaluated, finish_um, dev_max_um = max '
+        '‖δ‖, ez_abs_max_um = max |ε_z|, eps_max_um, within_tolerance, tolerance_um); then once the final '
+        "summary (hexa sim's keys, aborted). Level: ERROR when the plant reports a stall or a node of the "
+        'run (parameter expected_nodes) left the graph; WARN when the deviation is out of the tolerance '
+        "tube (max ‖δ‖ > tolerance_um, the summary's within_tolerance) or the controller aborted the run; "
+        'else OK; the message says why. Stamped with the last tick evaluated',
+    ),
+    Stream(
+        topics.ERRORS,
+        'sensor_msgs/JointState',
+        ('evaluator',),
+        ('anyone',),
+        'CONTROL',
+        'per cutting T_s',
+        "the paper's per-tick errors of each cutting tick (those the summary and the paper's figures take; "
+        'lead moves and rapids are left out), stamp = the tick, frame base: names epsilon (|ε|), epsilon_z '
+        '(ε_z), tangential (signed, + ahead), transverse, delta (‖δ‖ from the nominal curve), positions in m '
+        '(the core µm / 1e6); NaN where unknown. Sent in batches as the evaluator evaluates, every 0.25 s, '
+        'with CONTROL in both modes (no deadline: it is no control stream); PlotJuggler plots '
+        'errors/<name>/position',
     ),
     Stream(
         topics.SUMMARY,

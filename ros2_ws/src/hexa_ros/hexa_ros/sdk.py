@@ -14,7 +14,9 @@ of that; a subclass supplies what is its own:
     def main(argv=None):
         return run(MyServo, argv)
 
-``setup()`` runs once the parameters are declared (build the law there from ``self.params``);
+``setup()`` runs once the parameters are declared (build the law there from ``self.params``: the
+ROS parameters are lower case and SI, tp_s, ts_s, ...; self.params holds them as the core's fields
+and units, T_p_s, T_s_s, ..., hexa_ros.params);
 ``PARAMS`` is extended for a node's own parameters (``PARAMS = AxisNode.PARAMS + [ParamSpec(...)]``).
 A parameter the launcher passes that a node does not declare is ignored by rclpy, so a node
 declares only what it reads; the base lists declare everything the launcher passes these nodes.
@@ -42,7 +44,7 @@ from hexa_common.timegrid import TickGrid, block_ticks, tick_time_s
 from hexa_ros import conversions, fanout, qos, topics, wire
 from hexa_ros.exceptions import ParameterError
 from hexa_ros.lockstep import SERVO_PHASE, TickLoop, TickTimer, align_timer
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import ParamSpec, declare_all, start_value
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -67,8 +69,9 @@ T_P = ParamSpec.of('T_p_s', SIM_LIMITS['T_p_s'], 0.010, 'path-following cycle T_
 T_S = ParamSpec.of('T_s_s', SIM_LIMITS['T_s_s'], 0.001, 'servo cycle T_s [s]')
 
 # Ranges and checks of the configuration fields are the core's limit rows (hexa_common.limits).
+AXIS = ParamSpec('axis', 1, 'axis (leg) index; the node is named servo_<axis>', low=1, high=6)
 AXIS_PARAMS = [
-    ParamSpec('axis', 1, 'axis (leg) index', low=1, high=6),
+    AXIS,
     T_P,
     T_S,
     MODE,
@@ -93,7 +96,7 @@ class Setpoint(NamedTuple):
 
 
 class Table(NamedTuple):
-    """The CAM's set-point table (/hexa/setpoints): points at k*T_p, six joints."""
+    """The CAM's set-point table (setpoints): points at k*T_p, six joints."""
 
     t_s: Any  # (m,) path time [s]
     position_mm: Any  # (m, 6)
@@ -101,18 +104,24 @@ class Table(NamedTuple):
     accel_mm_s2: Any  # (m, 6), or (0, 6) when the CAM sent none
 
 
-def periods(params: dict) -> tuple[int, TickGrid]:
+def periods(params: dict, node: str = '') -> tuple[int, TickGrid]:
     """N = floor(T_p / T_s) and the lock-step tick grid of a node's parameters; ParameterError
     when T_s exceeds T_p."""
     try:
         n = block_ticks(params['T_p_s'], params['T_s_s'])
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
+    except ValueError:
+        why = periods_refusal(params['T_p_s'], params['T_s_s'])
+        raise ParameterError(f'{node}: {why}' if node else why) from None
     return n, TickGrid.from_periods(params['T_s_s'], n)
 
 
+def periods_refusal(T_p_s: float, T_s_s: float) -> str:
+    """Why T_s above T_p is refused, naming the parameters (ts_s, tp_s)."""
+    return f'ts_s={T_s_s!r}: must not exceed tp_s={T_p_s!r} (the servo period exceeds the path period)'
+
+
 def realtime_grid(status: dict, n: int) -> TickGrid | None:
-    """The realtime tick grid the plant announces on /hexa/status (t0 and T_s in ns), or None
+    """The realtime tick grid the plant announces on status (t0 and T_s in ns), or None
     while the plant has not started a realtime run."""
     if status.get('state') in ('running', 'done') and status.get('mode') == 'realtime':
         return TickGrid(int(status['T_s_ns']), n, int(status['t0_ns']))
@@ -121,34 +130,35 @@ def realtime_grid(status: dict, n: int) -> TickGrid | None:
 
 class AxisNode(Node):
     """One axis (parameter axis:=1..6) at T_s: the lock-step or realtime servo side of the contract.
+    The node is named servo_<axis> (NODE_NAME_<axis>); its topics are relative, in its namespace.
 
     Lock-step: for tick k it needs, stamped for k, the set-point block covering k
-    (/hexa/axis_<i>/setpoint) and the measurement the plant made after tick k-1
-    (/hexa/joint_states stamped k-1); it then publishes command(k, ...) stamped k on
-    /hexa/axis_<i>/command (position m, velocity m/s on the wire; command() works in mm and mm/s,
+    (axis_<i>/setpoint) and the measurement the plant made after tick k-1
+    (joint_states stamped k-1); it then publishes command(k, ...) stamped k on
+    axis_<i>/command (position m, velocity m/s on the wire; command() works in mm and mm/s,
     hexa_ros.wire converts). An empty set-point block marks the end
     of the path: finish() is called and an empty command answers it.
 
     A command() or finish() that raises hexa_common.exceptions.ControllerAbort (a following error,
-    a tolerance) ends the run as a result: the abort goes out on /hexa/abort with its tick and
+    a tolerance) ends the run as a result: the abort goes out on abort with its tick and
     time, and the tick is answered with the abort marker (an end marker naming the joint 'abort':
     the plant ends the run at the tick before).
 
-    Realtime (wall clock): t0 comes from the plant's /hexa/status; each timer call commands the
+    Realtime (wall clock): t0 comes from the plant's status; each timer call commands the
     current tick (now - t0) // T_s from the latest measurement and the block covering it. A tick
     whose block has not arrived is not commanded (the plant counts it as a missed cycle).
     """
 
-    NODE_NAME = 'servo'
+    NODE_NAME = 'servo'  # the node is named NODE_NAME_<axis> (servo_3) unless remapped (__node)
     PARAMS = AXIS_PARAMS
 
     def __init__(self, **kwargs):
-        super().__init__(self.NODE_NAME, **kwargs)
+        super().__init__(self.default_name(kwargs), **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.params = p = declare_all(self, self.PARAMS)
         self.axis = p['axis']
         self.realtime = p['mode'] == 'realtime'
-        self.N, self.grid = periods(p)
+        self.N, self.grid = periods(p, self.get_name())
         self.names = [conversions.LEG_NAMES[self.axis - 1]]
         self._writer = wire.JointStateWriter(self.names, 1, 1)
         self._measurements = wire.JointStateReader()
@@ -179,6 +189,25 @@ class AxisNode(Node):
         else:
             self.loop = TickLoop(self.grid, ready=self._ready, act=self._act)
             self._ticker = TickTimer(self, self.grid.T_s_ns, self.loop.fire)
+
+    @classmethod
+    def default_name(cls, kwargs: dict) -> str:
+        """NODE_NAME_<axis>, the axis as the start arguments give it (the node's cli_args; and in
+        the default context the process' command line, which rclpy.init read), else axis 1's."""
+        import sys
+
+        args = list(kwargs.get('cli_args') or ())
+        if kwargs.get('context') is None:
+            args = list(sys.argv) + args
+        axis = start_value('axis', args)
+        for p in kwargs.get('parameter_overrides') or ():  # Node(parameter_overrides=...) wins
+            if p.name == 'axis':
+                axis = str(p.value)
+        try:
+            axis = int(axis) if axis is not None else AXIS.default
+        except ValueError:
+            axis = AXIS.default  # declare_all refuses it, naming the parameter
+        return f'{cls.NODE_NAME}_{axis}'
 
     # -- what a subclass supplies
     def setup(self) -> None:
@@ -297,15 +326,15 @@ class AxisNode(Node):
 
 class FollowerNode(Node):
     """The path follower's side of the contract: takes the CAM's set-point table
-    (/hexa/setpoints), makes a set-point source of it (make_source) and publishes its blocks,
-    one of N = floor(T_p/T_s) points per axis every T_p, on /hexa/axis_<i>/setpoint stamped
+    (setpoints), makes a set-point source of it (make_source) and publishes its blocks,
+    one of N = floor(T_p/T_s) points per axis every T_p, on axis_<i>/setpoint stamped
     with the block's first tick.
 
     Block j goes out one T_p ahead (at (j-1) T_p), so a servo holds it when its tick comes, as a
     CNC's interpolator runs ahead of its axes. Lock-step: the T_p timer runs on /clock; when it
     has fired for tick j*N and the table has arrived, blocks up to j+1 are out, and no tick waits
     for the follower. Realtime: the timer runs on the wall clock and t0 comes from the plant's
-    /hexa/status. After the last block an empty trajectory stamped at the next block start marks
+    status. After the last block an empty trajectory stamped at the next block start marks
     the end of the path.
 
     The source is what hexa_cnc.follower.PathFollower is: n_blocks, n_per_block (= N) and
@@ -322,7 +351,7 @@ class FollowerNode(Node):
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.params = p = declare_all(self, self.PARAMS)
         self.realtime = p['mode'] == 'realtime'
-        self.N, self.ticks = periods(p)
+        self.N, self.ticks = periods(p, self.get_name())
         self.source = None
         self.next_block = 0  # the next block to publish
         self.started = not self.realtime
@@ -338,6 +367,25 @@ class FollowerNode(Node):
             block_grid = TickGrid(T_s_ns=self.ticks.block_ns, block_ticks=1, t0_ns=self.ticks.t0_ns)
             self.loop = TickLoop(block_grid, ready=lambda j: self.source is not None, act=self._publish_ahead)
             self._ticker = TickTimer(self, self.ticks.block_ns, self.loop.fire)
+
+    @classmethod
+    def default_name(cls, kwargs: dict) -> str:
+        """NODE_NAME_<axis>, the axis as the start arguments give it (the node's cli_args; and in
+        the default context the process' command line, which rclpy.init read), else axis 1's."""
+        import sys
+
+        args = list(kwargs.get('cli_args') or ())
+        if kwargs.get('context') is None:
+            args = list(sys.argv) + args
+        axis = start_value('axis', args)
+        for p in kwargs.get('parameter_overrides') or ():  # Node(parameter_overrides=...) wins
+            if p.name == 'axis':
+                axis = str(p.value)
+        try:
+            axis = int(axis) if axis is not None else AXIS.default
+        except ValueError:
+            axis = AXIS.default  # declare_all refuses it, naming the parameter
+        return f'{cls.NODE_NAME}_{axis}'
 
     # -- what a subclass supplies
     def setup(self) -> None:

@@ -84,18 +84,9 @@ def test_a_change_of_the_plan_is_a_difference_and_make_docs_rewrites_it(tmp_path
     assert launch_file.main([str(tmp_path)]) == 2  # not the package folder
 
 
-def test_a_remapping_the_launcher_passes_is_carried_into_the_launch_file_in_its_namespace(monkeypatch):
-    from hexa_eval.graph import plan
-
-    original = plan.ros_args
-
-    def in_namespace(spec, params_file):  # a plan whose nodes carry their namespace, /clock moved into it
-        ns = spec.namespace
-        return [*original(spec, params_file), '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
-
-    monkeypatch.setattr(plan, 'ros_args', in_namespace)
-    spec = NodeSpec('plant', 'hexa_plant', 'plant', {'seed': 1})
-    spec.namespace = '/hexa'
+def test_a_remapping_the_launcher_passes_is_carried_into_the_launch_file_in_its_namespace():
+    # plan.ros_args moves /clock into the node's namespace: the launch file into the argument's
+    spec = NodeSpec('plant', 'hexa_plant', 'plant', {'seed': 1}, namespace='/hexa')
     doc = launch_file.launch_document([spec])
     node = doc['launch'][-1]['node']
     assert node['remap'] == [{'from': '/clock', 'to': '/$(var namespace)/clock'}]

@@ -39,6 +39,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <!-- tests/ros/test_node_limits.py sets parameters through the parameter services -->
+  <test_depend>rcl_interfaces</test_depend>
   <!-- a pip key of rosdep: the independent ROS 2 decoder the bag tests read the bag with -->
   <test_depend>mcap-ros2-support</test_depend>
 

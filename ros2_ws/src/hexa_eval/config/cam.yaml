@@ -3,16 +3,16 @@
 # hexa_cam/cam as node cam
 /**:
   ros__parameters:
-    T_c_s: 0.0
-    T_p_s: 0.01
-    cad_resolution_mm: 0.0001
-    chord_mm: -1.0
+    cad_resolution_m: 1.0e-07
+    chord_m: -1.0
     derivatives: analytic
-    feed_m_min: 0.0
+    feed_m_s: 0.0
     feed_plan: programmed
     ini: ''
     interpreter: hexa
     machine: paper
     plan_machine: paper
     task: paper-line
+    tc_s: 0.0
+    tp_s: 0.01
     use_sim_time: false

@@ -3,12 +3,10 @@
 # hexa_cnc/path_follower as node path_follower
 /**:
   ros__parameters:
-    T_p_s: 0.01
-    T_s_s: 0.001
-    accel_max_mm_s2: 0.0
-    contract_version: 1
+    accel_max_m_s2: 0.0
+    contract_version: 2
     controller: paper
-    feed_m_min: 0.0
+    feed_m_s: 0.0
     ini: ''
     interpreter: hexa
     kd: 0.0
@@ -19,6 +17,8 @@
     mode: lockstep
     order: 3
     servo: ideal
-    setpoint_resolution_mm: 0.0001
+    setpoint_resolution_m: 1.0e-07
     task: paper-line
+    tp_s: 0.01
+    ts_s: 0.001
     use_sim_time: true

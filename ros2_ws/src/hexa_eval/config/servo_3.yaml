@@ -3,10 +3,8 @@
 # hexa_cnc/servo as node servo_3
 /**:
   ros__parameters:
-    T_p_s: 0.01
-    T_s_s: 0.001
     axis: 3
-    contract_version: 1
+    contract_version: 2
     controller: paper
     kd: 0.0
     kff: 1.0
@@ -14,4 +12,6 @@
     kp_1_s: 300.0
     mode: lockstep
     servo: ideal
+    tp_s: 0.01
+    ts_s: 0.001
     use_sim_time: true

@@ -3,8 +3,8 @@
 # hexa_plant/visualizer as node visualizer
 /**:
   ros__parameters:
-    errors.cb_max_mm: 0.01
-    errors.oa_max_mm: 0.01
+    errors.cb_max_m: 1.0e-05
+    errors.oa_max_m: 1.0e-05
     machine: paper
     seed: 0
     use_sim_time: false

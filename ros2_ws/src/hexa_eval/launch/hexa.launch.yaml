@@ -27,6 +27,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/cam.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: path_follower
@@ -36,6 +39,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/path_follower.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -45,6 +51,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_1.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -54,6 +63,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_2.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -63,6 +75,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_3.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -72,6 +87,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_4.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -81,6 +99,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_5.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_cnc
     exec: servo
@@ -90,6 +111,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/servo_6.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_plant
     exec: plant
@@ -99,6 +123,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/plant.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_eval
     exec: evaluator
@@ -108,6 +135,9 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/evaluator.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock
 - node:
     pkg: hexa_plant
     exec: visualizer
@@ -117,3 +147,6 @@ launch:
     ros_args: --log-level $(var log_level)
     param:
     - from: $(var config_dir)/visualizer.yaml
+    remap:
+    - from: /clock
+      to: /$(var namespace)/clock

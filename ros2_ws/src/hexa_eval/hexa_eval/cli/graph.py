@@ -11,7 +11,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from hexa_eval.cli.options import add_sim_options, sim_config
+from hexa_eval.cli.options import add_sim_options, check_dir, sim_config
 from hexa_eval.cli.progress import progress_bar
 from hexa_eval.cli.simulate import EXIT_ABORTED, print_result
 from hexa_eval.exceptions import UsageError
@@ -68,6 +68,8 @@ def cmd_run(args) -> int:
     namespace = check_namespace(args.namespace)
     if args.bag is not None:
         check_bag(args.bag)
+    if args.keep is not None:
+        check_dir('--keep', args.keep)
     from hexa_eval.graph.launcher import run_graph
     from hexa_ros.runtime import StopFlag
 
@@ -84,6 +86,7 @@ def cmd_run(args) -> int:
                 progress=progress,
                 stop_flag=stop,
                 executor=args.executor,
+                keep_dir=args.keep,
                 viz=not args.no_viz,
                 namespace=namespace,
             )
@@ -95,6 +98,9 @@ def cmd_run(args) -> int:
     print_timing(result, args)
     if args.bag and not args.json:
         print(f'bag: {args.bag}')
+    if args.keep and not args.json:
+        logs = '' if args.composed else ', node logs logs/<node>.log'  # composed: one process, this one
+        print(f'kept: {args.keep} (parameter files <node>.yaml{logs})')
     return EXIT_ABORTED if result.aborted else 0
 
 
@@ -145,6 +151,12 @@ def register(subparsers) -> None:
         'is NS/clock): two runs in two namespaces share one ROS domain',
     )
     p.add_argument('--bag', metavar='DIR', help='record every topic into a new rosbag2 bag (MCAP) there')
+    p.add_argument(
+        '--keep',
+        metavar='DIR',
+        help='keep the generated parameter files (DIR/<node>.yaml) and node logs (DIR/logs/<node>.log) '
+        'there (created if missing; files of the same names are overwritten)',
+    )
     p.add_argument(
         '--replace',
         action='append',

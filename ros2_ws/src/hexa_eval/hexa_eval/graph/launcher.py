@@ -88,6 +88,7 @@ def run_graph(
     on_started=None,
     executor: str | None = None,
     fkp_batch: str = 'block',
+    keep_dir=None,
     viz: bool = True,
     namespace: str = DEFAULT_NAMESPACE,
 ):
@@ -101,7 +102,9 @@ def run_graph(
     ('events' or 'single', see hexa_ros.runtime) is what every node spins on. Every node, and
     the launcher's own monitor, runs in ``namespace`` (its /clock too, in lock-step): two runs in
     two namespaces share one ROS domain. viz: run the visualizer (the machine as markers,
-    hexa_plant.visualizer_node).
+    hexa_plant.visualizer_node). keep_dir (an existing directory): the generated parameter files
+    <node>.yaml and the node logs logs/<node>.log go there and stay (otherwise into a temporary
+    directory, removed at the end).
     """
     from hexa_ros.runtime import executor_kind
 
@@ -116,7 +119,7 @@ def run_graph(
     bag = None if bag_dir is None else Path(bag_dir)
     if bag is not None and bag.exists():
         raise GraphError(f'{bag}: bag directory already exists')
-    work = Path(tempfile.mkdtemp(prefix='hexa-run-'))
+    work = Path(tempfile.mkdtemp(prefix='hexa-run-')) if keep_dir is None else Path(keep_dir)
     try:
         specs = node_plan(
             config,
@@ -139,7 +142,8 @@ def run_graph(
             )
         return _result(prep, bag, summary_doc, time.perf_counter() - wall0)
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if keep_dir is None:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 def _result(prep, bag: Path | None, summary_doc: dict, wall_s: float):

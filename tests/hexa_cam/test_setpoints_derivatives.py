@@ -75,17 +75,19 @@ def test_what_each_table_sends(tables):
 
 def test_the_cams_message_omits_what_the_table_does_not_send(tables):
     from hexa_cam.cam_node import _table_msg
+    from hexa_common.units import through_wire_mm
     from hexa_ros import conversions
 
     _, by_mode = tables
     for mode, table in by_mode.items():
         msg = _table_msg(table)
         _, times, pos, vel, acc = conversions.trajectory_arrays(msg)
-        assert np.array_equal(pos, table.length_mm)
+        assert np.array_equal(pos, through_wire_mm(table.length_mm))  # metres on the wire
         if mode == 'positions_only':
             assert all(len(p.velocities) == 0 and len(p.accelerations) == 0 for p in msg.points)
         else:
-            assert np.array_equal(vel, table.velocity_mm_s) and np.array_equal(acc, table.accel_mm_s2)
+            assert np.array_equal(vel, through_wire_mm(table.velocity_mm_s))
+            assert np.array_equal(acc, through_wire_mm(table.accel_mm_s2))
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
+from hexa_common.units import through_wire_mm
 from hexa_eval.bag import BagWriter, typestore
 from hexa_eval.bag_tf import TF, TF_STATIC, TF_TYPE, PoseFrames
 from hexa_plant import visualization as vis
@@ -66,7 +67,8 @@ def test_every_recorded_pose_gets_its_base_to_platform_frame(tmp_path):
     tf = read(bag, TF)
     assert len(tf) == N and frames.n_poses == N and frames.problem is None
     machine = load_machine('paper')
-    expected, _ = vis.frames(vis.plate_centre_mm(machine), pos, q)
+    # the poses as the recorder got them: metres on the wire, back to mm (hexa_common.units)
+    expected, _ = vis.frames(vis.plate_centre_mm(machine), through_wire_mm(pos), q)
     for k, (t, msg) in enumerate(tf):
         (one,) = msg.transforms
         assert t == logs[k]  # the pose's own log time: a player scrubs them together

@@ -544,8 +544,9 @@ def test_node_cycle_and_gain_ranges_are_the_core_limits():
     seen = 0
     for module in (cam_node, path_follower_node, servo_node, plant_node):
         for spec in module.PARAMS:
-            if spec.name in shared:
-                limit = shared[spec.name]
+            field = spec.field or spec.name  # the core field of an SI parameter (tp_s: T_p_s)
+            if field in shared:
+                limit = shared[field]  # seconds and gains: their SI range is the core's
                 assert (spec.low, spec.high) == (limit.low, limit.high), (module.__name__, spec.name)
                 seen += 1
     # T_p in four nodes, T_s in three, the four gains in the servo and in the follower (which builds the

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -124,6 +125,9 @@ def test_a_frame_costs_well_under_the_period_it_stands_for(visualizer_run):
     print(f'visualizer: {1e3 * per_frame_s:.3f} ms per MarkerArray (scene, bytes, publish)')
 
 
+ROSBAGS = get_typestore(Stores.ROS2_KILTED)
+
+
 @settings(max_examples=20, deadline=None)
 # the last stamp a builtin_interfaces/Time holds (int32 seconds), less the 4 frames added below
 @given(seed=st.integers(0, 2**32 - 1), stamp_ns=st.integers(0, (2**31 - 1) * 10**9 + 999_999_999 - 4))
@@ -139,6 +143,9 @@ def test_the_patched_bytes_are_the_message_rclpy_serializes(seed, stamp_ns):
         ours = deserialize_message(writer.write(stamp_ns + j, scene, j), MarkerArray)
         theirs = deserialize_message(serialize_message(builder.build(stamp_ns + j, scene, j)), MarkerArray)
         assert ours == theirs  # padding aside (rmw leaves it unset), the same message
+        # exactly the message's length: rosbags (a bag's other readers) refuses a longer buffer
+        strict = ROSBAGS.deserialize_cdr(writer.write(stamp_ns + j, scene, j), 'visualization_msgs/msg/MarkerArray')
+        assert len(strict.markers) == len(ours.markers)
         assert conversions.time_ns(ours.markers[-1].header.stamp) == stamp_ns + j
 
 

@@ -157,7 +157,9 @@ def test_the_errors_topic_is_hexa_sims_errors_in_metres_and_an_ok_run_says_ok(pr
     are OK live and at the end (tolerance 50 µm: the line's max ‖δ‖ is 33 µm), carry the running
     metrics with units in their keys, and the final one the run's summary."""
     probe, domain = probe_domain
-    config = SimConfig(task=SHORT_LINE, tolerance_um=50.0)
+    # 1 m/min: ~1,200 ticks, so that the live diagnostics (2 Hz of wall time) have a run to report
+    # on even on an idle machine (at the task's own feed its 130 ticks took less than one period)
+    config = SimConfig(task=SHORT_LINE, tolerance_um=50.0, feed_m_min=1.0)
     sim = simulate(config, keep_ticks=True)
     graph = run_graph(config, domain_id=domain)
     assert graph.summary == sim.summary and sim.summary.within_tolerance
@@ -293,6 +295,7 @@ def test_the_errors_bytes_are_a_standard_joint_state():
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
+    from hexa_common.units import m_to_mm
     from hexa_eval.nodes.evaluator_node import ErrorsWriter
     from hexa_ros import wire
 
@@ -303,7 +306,12 @@ def test_the_errors_bytes_are_a_standard_joint_state():
     assert msg.header.frame_id == 'base' and list(msg.name) == list(ERROR_NAMES)
     np.testing.assert_array_equal(np.array(msg.position), values)
     assert len(msg.velocity) == 0 and len(msg.effort) == 0
-    stamp, names, pos, vel, eff = wire.read_joint_state(data)
+    stamp, names, pos, vel, eff = wire.read_joint_state(data)  # hexa's decoder: metres -> core mm
     assert stamp == 12_345_678_901_234 and tuple(names) == ERROR_NAMES
-    np.testing.assert_array_equal(pos, values)
+    np.testing.assert_array_equal(pos, m_to_mm(np.array(values)))
+    # and rosbags', which refuses a buffer longer than the message (rclpy's runs 8 bytes past it)
+    from rosbags.typesys import Stores, get_typestore
+
+    theirs = get_typestore(Stores.ROS2_KILTED).deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+    np.testing.assert_array_equal(theirs.position, values)
     assert ErrorsWriter('m2/base').write(0, values) != data  # the frame is the caller's

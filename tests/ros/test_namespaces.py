@@ -82,7 +82,9 @@ def test_two_lockstep_graphs_share_a_domain_under_two_namespaces(tmp_path):
     n2 = len(out['m2'].ticks.t_s)
     # the /m2 recorder wrote /m2's streams and its clock, nothing of /m1 (its own status excluded)
     assert counts['/m2/clock'] >= n2 and counts['/m2/tool_pose'] == n2 == 130
-    assert all(t.startswith('/m2/') for t in counts), sorted(counts)
+    # ... and the frame tree the recorder derives from the poses, on tf2's own absolute topics
+    assert all(t.startswith('/m2/') for t in counts.keys() - {'/tf', '/tf_static'}), sorted(counts)
+    assert counts['/tf'] == n2 and counts['/tf_static'] == 1
     assert '/m2/axis_6/command' in counts and '/m2/summary' in counts
     # /m2/clock is m2's plant's alone: its ticks never go back (m1's would interleave)
     clock = [wire.read_clock(data) for _, _, data in read_raw(bag, {'/m2/clock'})]
@@ -97,6 +99,7 @@ def test_the_plan_puts_every_node_in_the_namespace_with_its_clock(tmp_path):
         *[f'servo_{i}' for i in range(1, 7)],
         'plant',
         'evaluator',
+        'visualizer',
         'recorder',
     ]
     for s in specs:

@@ -177,14 +177,12 @@ class MarkerWriter:
     tests/hexa_plant/test_visualizer_node.py holds the bytes equal to rclpy's serialization."""
 
     def __init__(self, builder: MarkerBuilder, scene: vis.Scene):
-        from rclpy.serialization import serialize_message
-
         self.builder = builder
         n_doubles = self._n_doubles(scene)
         sentinels = [math.ldexp(1.0 + (i + 1) / 4096.0, 900) for i in range(n_doubles)]
         secs = [2_000_000_000 - i for i in range(len(builder.markers))]
         nsecs = [999_000_000 + i for i in range(len(builder.markers))]
-        template = bytes(serialize_message(self._fill(builder.build(0, scene, 0), sentinels, secs, nsecs)))
+        template = conversions.serialized(self._fill(builder.build(0, scene, 0), sentinels, secs, nsecs))
         self._doubles = np.array([self._offset(template, struct.pack('<d', v)) for v in sentinels])
         self._sec = np.array([self._offset(template, struct.pack('<i', v)) for v in secs])
         self._nsec = np.array([self._offset(template, struct.pack('<I', v)) for v in nsecs])

@@ -137,3 +137,24 @@ def trajectory_arrays(msg: JointTrajectory) -> tuple[int, np.ndarray, np.ndarray
 
 def seconds(ns) -> np.ndarray | float:
     return np.asarray(ns, dtype=np.float64) / NS_PER_S
+
+
+def serialized(msg) -> bytes:
+    """Msg as CDR bytes, exactly as long as the message: rclpy's serialize_message returns a buffer
+    that runs past it (seen: 8 uninitialized bytes after a JointState or a MarkerArray), which a
+    strict reader (rosbags) refuses as a size mismatch. For templates the raw writers patch (the
+    evaluator's errors, the visualizer's markers); the shortest prefix that deserializes, by
+    bisection (deserializing succeeds from the message's own length on)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    data = bytes(serialize_message(msg))
+    lo, hi = 4, len(data)  # deserialize(data[:hi]) succeeds; data[:lo - 1] holds at most the header
+    while lo < hi:
+        mid = (lo + hi) // 2
+        try:
+            deserialize_message(data[:mid], type(msg))
+        except Exception:  # rclpy's RMWError: the buffer ends inside the message
+            lo = mid + 1
+        else:
+            hi = mid
+    return data[:hi]

@@ -25,7 +25,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator, NullLocator
 
-from hexa_eval.figures import palette
+import hexa_eval.figures.palette as palette
 from hexa_eval.figures.common import DPI, array, fail, save
 from hexa_eval.figures.scale import choose_unit, format_axis, length_text, number_text, peak_um
 

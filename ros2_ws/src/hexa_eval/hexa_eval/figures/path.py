@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from hexa_eval.figures import palette
+import hexa_eval.figures.palette as palette
 from hexa_eval.figures.common import DPI, arc_length_mm, array, fail, save
 from hexa_eval.figures.scale import choose_unit, format_axis, length_text
 from hexa_eval.metrics import UM_PER_MM

@@ -163,12 +163,10 @@ class ErrorsWriter:
     _POS = (1.0625, -2.125, 3.25, -4.5, 5.75)
 
     def __init__(self, frame_id: str) -> None:
-        from rclpy.serialization import serialize_message
-
         probe = JointState(name=list(ERROR_NAMES), position=list(self._POS))
         probe.header.frame_id = frame_id
         probe.header.stamp.sec, probe.header.stamp.nanosec = self._SEC, self._NSEC
-        data = bytes(serialize_message(probe))
+        data = conversions.serialized(probe)  # exactly the message's length
         at = data.index(struct.pack('<iI', self._SEC, self._NSEC))  # little-endian CDR (x86, arm)
         ap = data.index(struct.pack('<5d', *self._POS))
         self._struct = struct.Struct(f'<{at}siI{ap - at - 8}s5d{len(data) - ap - 40}s')

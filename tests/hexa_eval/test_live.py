@@ -21,12 +21,11 @@ from hexa_eval.live import (
     WARN,
     LiveEvaluation,
     NodeWatch,
-    _rows,
     health,
     ready_stamps,
     running_metrics,
 )
-from hexa_eval.runner import SimConfig, evaluate_partial, prepare, simulate
+from hexa_eval.runner import SimConfig, evaluate_partial, prepare, simulate, take_rows
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT_LINE = str(ROOT / 'tests' / 'ros' / 'short_line.yaml')
@@ -67,7 +66,7 @@ def run_live(prep, ticks, cuts, aborted=False):
     rows = []
     a = 0
     for b in cuts:
-        rows.append(live.advance(_rows(ticks, slice(a, b)), stamps[a:b]))
+        rows.append(live.advance(take_rows(ticks, slice(a, b)), stamps[a:b]))
         a = b
     errors, summary, last = live.finish(ticks, stamps, aborted=aborted)
     return live, errors, summary, rows + [last]
@@ -117,14 +116,14 @@ def test_the_running_metrics_are_the_summary_of_the_cutting_ticks_so_far(lead_in
     n = len(sim.ticks.t_s)
     live = LiveEvaluation(prep)
     stamps = stamps_of(n)
-    live.advance(_rows(sim.ticks, slice(0, 20)), stamps[:20])  # the rapid only: nothing cut yet
+    live.advance(take_rows(sim.ticks, slice(0, 20)), stamps[:20])  # the rapid only: nothing cut yet
     first = live.running()
     assert first['ticks_evaluated'] == 20 and first['cutting_ticks_evaluated'] == 0
     assert first['finish_um'] is None and first['within_tolerance'] is None and first['tolerance_um'] == 10.0
     half = n * 3 // 4
-    live.advance(_rows(sim.ticks, slice(20, half)), stamps[20:half])
+    live.advance(take_rows(sim.ticks, slice(20, half)), stamps[20:half])
     got = live.running()
-    _, part = evaluate_partial(prep, _rows(sim.ticks, slice(0, half)))
+    _, part = evaluate_partial(prep, take_rows(sim.ticks, slice(0, half)))
     assert got['cutting_ticks_evaluated'] == part.n_ticks > 0
     assert got['finish_um'] == part.finish_um and got['dev_max_um'] == part.dev_max_um
     assert got['ez_abs_max_um'] == max(abs(part.ez_max_um), abs(part.ez_min_um))
@@ -133,7 +132,7 @@ def test_the_running_metrics_are_the_summary_of_the_cutting_ticks_so_far(lead_in
 
 def test_an_abort_before_any_cutting_tick_has_no_summary_and_a_plain_run_refuses(lead_in):
     config, sim, prep = lead_in
-    ticks = _rows(sim.ticks, slice(0, 15))  # the rapid only
+    ticks = take_rows(sim.ticks, slice(0, 15))  # the rapid only
     _, errors, summary, rows = run_live(prep, ticks, [5], aborted=True)
     assert summary is None and errors.n_ticks == 15 and sum(len(r) for r in rows) == 0
     with pytest.raises(MetricsError, match='no ticks to summarize'):
@@ -149,7 +148,7 @@ def test_a_late_tick_makes_the_finish_evaluate_the_whole_run(lead_in):
     keep = np.ones(n, dtype=bool)
     keep[30] = False  # tick 30 had not arrived when ticks 31.. were evaluated
     live = LiveEvaluation(prep)
-    early = live.advance(_rows(sim.ticks, keep & (np.arange(n) < 60)), stamps[keep & (np.arange(n) < 60)])
+    early = live.advance(take_rows(sim.ticks, keep & (np.arange(n) < 60)), stamps[keep & (np.arange(n) < 60)])
     errors, summary, late = live.finish(sim.ticks, stamps, aborted=False)
     assert repr(summary.to_dict()) == repr(sim.summary.to_dict())
     assert_same_errors(errors, sim.errors)
@@ -163,11 +162,11 @@ def test_advance_refuses_ticks_out_of_order(lead_in):
     config, sim, prep = lead_in
     stamps = stamps_of(len(sim.ticks.t_s))
     live = LiveEvaluation(prep)
-    live.advance(_rows(sim.ticks, slice(0, 10)), stamps[:10])
+    live.advance(take_rows(sim.ticks, slice(0, 10)), stamps[:10])
     with pytest.raises(ValueError, match='is not after'):
-        live.advance(_rows(sim.ticks, slice(5, 12)), stamps[5:12])
+        live.advance(take_rows(sim.ticks, slice(5, 12)), stamps[5:12])
     with pytest.raises(ValueError, match='3 stamps for 2 ticks'):
-        live.advance(_rows(sim.ticks, slice(10, 12)), stamps[10:13])
+        live.advance(take_rows(sim.ticks, slice(10, 12)), stamps[10:13])
 
 
 def test_ready_stamps_stop_at_a_half_arrived_tick():

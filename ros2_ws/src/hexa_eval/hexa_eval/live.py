@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexa_eval.metrics import Summary, SummaryAccumulator, TickErrors, summarize
-from hexa_eval.runner import Prepared, Ticks, cutting_rows, tick_errors_of
+from hexa_eval.runner import Prepared, Ticks, cutting_rows, take_rows, tick_errors_of
 
 #: One µm in metres: the errors topic carries metres (REP 103), the core µm.
 UM_PER_M = 1e6
@@ -65,19 +65,6 @@ def _concat(parts: list[TickErrors]) -> TickErrors:
             f.name: np.concatenate([getattr(p, f.name) for p in parts])
             for f in dataclasses.fields(first)
             if isinstance(getattr(first, f.name), np.ndarray) and getattr(first, f.name).shape[:1] == (n,)
-        },
-    )
-
-
-def _rows(obj, rows):
-    """The same dataclass (Ticks, TickErrors) with every per-tick array cut to rows."""
-    n = len(obj.t_s)
-    return dataclasses.replace(
-        obj,
-        **{
-            f.name: getattr(obj, f.name)[rows]
-            for f in dataclasses.fields(obj)
-            if isinstance(getattr(obj, f.name), np.ndarray) and getattr(obj, f.name).shape[:1] == (n,)
         },
     )
 
@@ -137,8 +124,8 @@ class LiveEvaluation:
             )
         errors, cutting = tick_errors_of(self.prep, ticks)
         if self._previous is not None:
-            errors, cutting = _rows(errors, slice(1, None)), cutting[1:]
-        self._previous = _rows(ticks, slice(-1, None))
+            errors, cutting = take_rows(errors, slice(1, None)), cutting[1:]
+        self._previous = take_rows(ticks, slice(-1, None))
         self.stamps.extend(stamps)
         self._errors.append(errors)
         self._cutting.append(cutting)
@@ -156,10 +143,10 @@ class LiveEvaluation:
             published = set(self.stamps)
             errors, cutting = tick_errors_of(self.prep, ticks)
             fresh = np.array([s not in published for s in stamps], dtype=bool)
-            rows = ErrorRows.of(np.asarray(stamps)[fresh], _rows(errors, fresh), cutting[fresh])
+            rows = ErrorRows.of(np.asarray(stamps)[fresh], take_rows(errors, fresh), cutting[fresh])
             self.stamps, self._errors, self._cutting = list(stamps), [errors], [cutting]
         else:
-            rows = self.advance(_rows(ticks, slice(m, None)), stamps[m:])
+            rows = self.advance(take_rows(ticks, slice(m, None)), stamps[m:])
         if not self.stamps:  # an abort at the first tick: nothing ran (evaluate_partial)
             return None, None, rows
         errors = _concat(self._errors)

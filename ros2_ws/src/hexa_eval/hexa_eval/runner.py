@@ -568,8 +568,8 @@ def evaluate_partial(prep: Prepared, ticks: Ticks) -> tuple[TickErrors | None, S
     return errors, (summarize(rows, prep.config.tolerance_um) if rows.n_ticks else None)
 
 
-def _take_rows(obj, rows):
-    """The same dataclass with every per-tick array (leading dimension n) cut to rows."""
+def take_rows(obj, rows):
+    """The same dataclass (Ticks, TickErrors) with every per-tick array (leading dimension n) cut to rows."""
     n = len(obj.t_s)
     return dataclasses.replace(
         obj,
@@ -654,9 +654,9 @@ def _simulate_streaming(config: SimConfig, progress=None) -> SimResult:
         errors, cutting = tick_errors_of(prep, ticks)
         cut_mm, cut_steps = (a + b for a, b in zip((cut_mm, cut_steps), _cut_path(prep, ticks.t_s, ticks.position_mm)))
         if previous is not None:
-            errors, cutting = _take_rows(errors, slice(1, None)), cutting[1:]
+            errors, cutting = take_rows(errors, slice(1, None)), cutting[1:]
         acc.add(cutting_rows(errors, cutting))
-        previous = _take_rows(ticks, slice(-1, None))
+        previous = take_rows(ticks, slice(-1, None))
         t_last = t_s[-1]
         if progress:
             progress(k1, f.n_blocks)

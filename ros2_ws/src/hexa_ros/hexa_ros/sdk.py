@@ -368,25 +368,6 @@ class FollowerNode(Node):
             self.loop = TickLoop(block_grid, ready=lambda j: self.source is not None, act=self._publish_ahead)
             self._ticker = TickTimer(self, self.ticks.block_ns, self.loop.fire)
 
-    @classmethod
-    def default_name(cls, kwargs: dict) -> str:
-        """NODE_NAME_<axis>, the axis as the start arguments give it (the node's cli_args; and in
-        the default context the process' command line, which rclpy.init read), else axis 1's."""
-        import sys
-
-        args = list(kwargs.get('cli_args') or ())
-        if kwargs.get('context') is None:
-            args = list(sys.argv) + args
-        axis = start_value('axis', args)
-        for p in kwargs.get('parameter_overrides') or ():  # Node(parameter_overrides=...) wins
-            if p.name == 'axis':
-                axis = str(p.value)
-        try:
-            axis = int(axis) if axis is not None else AXIS.default
-        except ValueError:
-            axis = AXIS.default  # declare_all refuses it, naming the parameter
-        return f'{cls.NODE_NAME}_{axis}'
-
     # -- what a subclass supplies
     def setup(self) -> None:
         """Called once the parameters (self.params) are declared, before any message."""

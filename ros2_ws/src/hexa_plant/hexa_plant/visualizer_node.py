@@ -85,12 +85,7 @@ PARAMS = [
 ]
 
 #: markers: every frame reaches a late or slow reader (the recorder) as the control streams do.
-MARKERS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=qos.CONTROL_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+MARKERS_QOS = qos.OBSERVED
 TF_STATIC_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

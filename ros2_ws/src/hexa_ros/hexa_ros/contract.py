@@ -122,7 +122,7 @@ STREAMS = (
         'visualization_msgs/MarkerArray',
         ('visualizer',),
         ('bag', 'a 3-D view'),
-        'CONTROL',
+        'OBSERVED',
         'rate_hz of sim time (25)',
         'the true machine at one tool pose per 1/rate_hz, metres, frame base (frame_prefix), stamp k: legs '
         '(cylinders, ns legs, ids 1-6), base_plate and platform_plate (closed line strips through the joints), '
@@ -176,7 +176,7 @@ STREAMS = (
         'sensor_msgs/JointState',
         ('evaluator',),
         ('anyone',),
-        'CONTROL',
+        'OBSERVED',
         'per cutting T_s',
         "the paper's per-tick errors of each cutting tick (those the summary and the paper's figures take; "
         'lead moves and rapids are left out), stamp = the tick, frame base: names epsilon (|ε|), epsilon_z '

@@ -57,6 +57,10 @@ CONTROL = QoSProfile(
 
 CLOCK = CONTROL
 
+#: What only observers read, per tick (the visualizer's markers, the evaluator's errors): CONTROL in
+#: both modes, as it is in no barrier and keeps no deadline.
+OBSERVED = CONTROL
+
 OBSERVER = QoSProfile(
     history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )

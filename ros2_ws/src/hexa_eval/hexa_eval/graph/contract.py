@@ -46,6 +46,7 @@ def qos_table() -> str:
         ('TABLE', qos.TABLE, 'tables published once: a node that starts late still receives them'),
         ('CONTROL', qos.CONTROL, 'lock-step control streams: the barrier waits for every stamped sample'),
         ('CLOCK', qos.CLOCK, "/clock in lock-step (rclpy's TimeSource subscribes best-effort depth 1)"),
+        ('OBSERVED', qos.OBSERVED, 'per-tick streams only observers read (markers, errors), in both modes'),
         ('STATUS', qos.STATUS, 'status and summaries'),
         ('DIAGNOSTICS', qos.DIAGNOSTICS, 'live metrics'),
         ('OBSERVER', qos.OBSERVER, 'what the evaluator and the recorder read with'),

@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as RclClock
 from rclpy.clock import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -58,6 +59,8 @@ from hexa_ros.timers import create_timer
 # more CPU than main's live-then-whole evaluation; 4 a second, within the noise).
 EVAL_PERIOD_S = 0.25
 DIAG_PERIOD_S = 0.5
+#: How long the final diagnostics may take to be acknowledged before the summary ends the run.
+FINAL_DIAGNOSTICS_ACK_S = 1.0
 #: Diagnostic levels by hexa_eval.live's (OK, WARN, ERROR).
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 EXPECTED_NODES = ParamSpec(
@@ -200,7 +203,7 @@ class Evaluator(Node):
         self._pub_config = self.create_publisher(String, topics.CONFIG, qos.TABLE)
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self._pub_errors = self.create_publisher(JointState, topics.ERRORS, qos.CONTROL)
+        self._pub_errors = self.create_publisher(JointState, topics.ERRORS, qos.OBSERVED)
         self._write_errors = ErrorsWriter(conversions.BASE_FRAME)
         self._pub_config.publish(String(data=json.dumps(config_document(self.config))))  # + contract version
         streams = [
@@ -330,7 +333,6 @@ class Evaluator(Node):
             'ticks_planned': self.result.ticks_planned,
             'ticks': k.tolist() if st.get('mode') == 'realtime' else None,
         }
-        self._pub_summary.publish(String(data=json.dumps(doc)))
         final = {} if summary is None else summary.to_dict()
         if self.abort is not None:
             final['aborted'] = self.abort
@@ -339,6 +341,10 @@ class Evaluator(Node):
                 missed_cycles=self.result.missed_cycles_total, missed_cycle_share=self.result.missed_cycle_share
             )
         self._publish_diag(final, self._health(running_metrics(summary, self.live.tolerance_um)), final=True)
+        # the summary ends the run (the launcher stops every process on it): the final diagnostics
+        # (volatile) must have reached their readers first, or a reader of a short run sees none
+        self._pub_diag.wait_for_all_acked(Duration(seconds=FINAL_DIAGNOSTICS_ACK_S))
+        self._pub_summary.publish(String(data=json.dumps(doc)))
 
     def _health(self, metrics: dict) -> tuple:
         level, message = health(metrics, abort=self.abort, stall=self.stall, dead=tuple(self.watch.dead))

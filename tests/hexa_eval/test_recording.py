@@ -52,13 +52,17 @@ def test_a_table_publisher_is_recorded_transient_local_reliable_depth_one():
 
 
 def test_a_realtime_control_writer_keeps_its_deadline_and_the_contract_depth():
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
     from hexa_ros import qos
 
     writer = qos.control('realtime', 0.020, writer=True)
     got = bag_qos(endpoint(writer), qos.CONTROL)
     assert got.deadline == QosTime(0, 30_000_000)  # one period of 20 ms + half a period
     assert (got.history, got.depth) == (QosHistory.KEEP_LAST, qos.CONTROL_DEPTH)
-    assert bag_qos(endpoint(qos.DIAGNOSTICS), qos.DIAGNOSTICS).durability == QosDurability.VOLATILE
+    assert bag_qos(endpoint(qos.DIAGNOSTICS), qos.DIAGNOSTICS).durability == QosDurability.TRANSIENT_LOCAL
+    volatile = QoSProfile(depth=5, durability=DurabilityPolicy.VOLATILE)  # the endpoint's, whatever it is
+    assert bag_qos(endpoint(volatile), volatile).durability == QosDurability.VOLATILE
 
 
 def test_a_topic_outside_the_contract_keeps_history_unknown_as_rosbag2_writes_it():

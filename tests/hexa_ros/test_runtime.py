@@ -2,6 +2,7 @@
 process; hexa_ros.lockstep's realtime start and timer phase."""
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -10,6 +11,7 @@ import pytest
 import rclpy
 
 from hexa_ros import runtime
+from hexa_ros.env import fresh_domain_id
 from hexa_ros.lockstep import align_timer, realtime_start_ns
 
 
@@ -27,8 +29,92 @@ def test_each_executor_runs_timers_in_slices(ros_context, kind):
         assert 0.19 < took < 0.6
         assert 15 <= len(calls) <= 41  # a 5 ms timer over 0.2 s
     finally:
-        executor.shutdown()
+        runtime.shutdown_executor(executor)
         node.destroy_node()
+
+
+@pytest.mark.parametrize('kind', runtime.EXECUTORS)
+def test_an_executor_shut_down_leaves_nothing_to_print(kind):
+    """Rclpy's MultiThreadedExecutor leaves a task whose InvalidHandle is printed when it is
+    collected (into a later test's stderr, once on CI); shutdown_executor reads it."""
+    code = (
+        'import gc, rclpy; from hexa_ros import runtime\n'
+        'ctx = rclpy.Context(); rclpy.init(context=ctx)\n'
+        'node = rclpy.create_node("p", context=ctx); executor = runtime.make_executor(ctx, %r)\n'
+        'node.create_timer(0.005, lambda: None); executor.add_node(node)\n'
+        'runtime.spin_slice(executor, 0.2); runtime.shutdown_executor(executor); node.destroy_node()\n'
+        'del executor; gc.collect(); rclpy.shutdown(context=ctx); print("ok")\n' % kind
+    )
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stdout, done.stderr) == (0, 'ok\n', '')
+
+
+# A launcher (its pid in HEXA_LAUNCHER_PID) that starts one node process the way hexa run does,
+# prints the node's pid and waits; the test SIGKILLs the launcher only.
+LAUNCHER = """
+import os, subprocess, sys, time
+env = {**os.environ, 'HEXA_LAUNCHER_PID': str(os.getpid())}
+node = subprocess.Popen([sys.executable, '-c', sys.argv[1]], env=env, start_new_session=True)
+print(node.pid, flush=True)
+time.sleep(600)
+"""
+NODE = """
+import os, rclpy.node
+from hexa_ros import runtime
+from hexa_ros.env import fresh_domain_id
+
+class Idle(rclpy.node.Node):
+    PARAMS = []
+
+    def __init__(self):
+        super().__init__('idle')
+        self.create_timer(0.01, lambda: None)
+
+    def on_stop(self, executor):
+        open(os.environ['STOPPED_FILE'], 'w').write('stopped')
+
+raise SystemExit(runtime.node_main(Idle, ['idle']))
+"""
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'  # a zombie of init has ended
+    except OSError:
+        return False
+
+
+def test_a_node_whose_launcher_is_killed_stops_itself(tmp_path):
+    """A `hexa run` SIGKILLed (the OOM killer, a test timeout) cannot stop its nodes; each node sees
+    its parent gone and stops as on Ctrl-C (on_stop runs: the recorder closes its bag)."""
+    stopped = tmp_path / 'stopped'
+    env = {**os.environ, 'STOPPED_FILE': str(stopped), 'ROS_DOMAIN_ID': str(fresh_domain_id())}
+    launcher = subprocess.Popen([sys.executable, '-c', LAUNCHER, NODE], env=env, stdout=subprocess.PIPE, text=True)
+    node_pid = None
+    try:
+        node_pid = int(launcher.stdout.readline())
+        time.sleep(2.0)  # the node spins (rclpy up)
+        assert _pid_alive(node_pid) and not stopped.exists()
+        launcher.kill()
+        launcher.wait()
+        t_end = time.monotonic() + 10.0
+        while _pid_alive(node_pid) and time.monotonic() < t_end:
+            time.sleep(0.05)
+        assert not _pid_alive(node_pid) and stopped.read_text() == 'stopped'
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+            launcher.wait()
+        if node_pid is not None and _pid_alive(node_pid):  # ours: never left running
+            os.kill(node_pid, signal.SIGKILL)
+
+
+def test_without_a_launcher_pid_a_node_never_counts_its_parent_gone():
+    assert runtime.parent_gone({})() is False
+    assert runtime.parent_gone({runtime.PARENT_ENV: 'abc'})() is False
+    assert runtime.parent_gone({runtime.PARENT_ENV: str(os.getppid())})() is False
+    assert runtime.parent_gone({runtime.PARENT_ENV: str(os.getpid())})() is True  # not our parent
 
 
 def test_executor_kind_comes_from_the_environment(monkeypatch):

@@ -37,6 +37,11 @@ EXECUTORS = ('events', 'single', 'multi')
 MULTI_THREADS = 2
 DEFAULT_EXECUTOR = 'events'
 SCHED_ENV = 'HEXA_SCHED'
+# Set by hexa's launcher to its own pid: a node process whose parent is no longer that process
+# (the launcher was killed: OOM, a test timeout, SIGKILL) stops as on SIGINT instead of running
+# on, orphaned, in its domain. Polled between spin slices: no preexec_fn (PR_SET_PDEATHSIG) in a
+# launcher that has threads.
+PARENT_ENV = 'HEXA_LAUNCHER_PID'
 SCHED_POLICIES = ('normal', 'batch')
 
 
@@ -100,6 +105,16 @@ def spin_until(
     return True
 
 
+def parent_gone(env=None) -> Callable[[], bool]:
+    """A done() for spin_until: True once the launcher named by HEXA_LAUNCHER_PID is not this
+    process' parent any more (always False when it is not set: `ros2 run`, `ros2 launch`)."""
+    value = (os.environ if env is None else env).get(PARENT_ENV, '')
+    if not value.isdigit():
+        return lambda: False
+    launcher = int(value)
+    return lambda: os.getppid() != launcher
+
+
 def stop_nodes(executor, nodes: Iterable) -> None:
     for node in nodes:
         hook = getattr(node, 'on_stop', None)
@@ -108,6 +123,21 @@ def stop_nodes(executor, nodes: Iterable) -> None:
     for node in nodes:
         executor.remove_node(node)
         node.destroy_node()
+
+
+def shutdown_executor(executor) -> None:
+    """executor.shutdown(), and nothing printed after it.
+
+    rclpy's MultiThreadedExecutor (9.1) destroys its guard condition in shutdown() while a task it
+    had queued for its next wait may still trigger it; that task's InvalidHandle stays in the
+    executor's list of futures (only its next spin reads them) and is printed as "The following
+    exception was never retrieved" whenever the task is collected, into whatever runs then. Those
+    tasks belong to the executor, not to a node: read them here.
+    """
+    executor.shutdown()
+    for future in getattr(executor, '_futures', ()):  # MultiThreadedExecutor only
+        if future.done():
+            future.exception()
 
 
 def apply_scheduling(env=None) -> str:
@@ -175,11 +205,11 @@ def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> 
             print(f'{exc}', file=sys.stderr)
             return EXIT_BAD_PARAMETER
         executor.add_node(node)
-        spin_until(executor, lambda: False, stop)
+        spin_until(executor, parent_gone(), stop)
     finally:
         if node is not None:
             stop_nodes(executor, [node])
-        executor.shutdown()
+        shutdown_executor(executor)
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -100,7 +100,7 @@ def run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_na
     from hexa_ros.env import apply_loopback_defaults, fresh_domain_id
     from hexa_ros.fanout import shared_subscriptions
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import make_executor, spin_slice, stop_nodes
+    from hexa_ros.runtime import make_executor, shutdown_executor, spin_slice, stop_nodes
     from hexa_ros.sim_time import shared_sim_time
 
     apply_loopback_defaults()
@@ -144,5 +144,5 @@ def run_composed(specs, files, prep, progress, domain_id, stop_flag, executor_na
         return monitor.summary
     finally:
         stop_nodes(executor, nodes)
-        executor.shutdown()
+        shutdown_executor(executor)
         rclpy.shutdown(context=ctx)

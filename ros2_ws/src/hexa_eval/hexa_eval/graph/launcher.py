@@ -211,12 +211,13 @@ def _run_processes(
 
     from hexa_ros.env import apply_loopback_defaults, run_environment
     from hexa_ros.monitor import RunMonitor
-    from hexa_ros.runtime import EXECUTOR_ENV, SCHED_ENV, make_executor, spin_slice
+    from hexa_ros.runtime import EXECUTOR_ENV, PARENT_ENV, SCHED_ENV, make_executor, shutdown_executor, spin_slice
 
     env = run_environment(domain_id=domain_id)
     env[EXECUTOR_ENV] = executor_name
     # lock-step is a simulation: a woken node must not preempt the one publishing (runtime.apply_scheduling)
     env[SCHED_ENV] = 'batch' if mode == 'lockstep' else 'normal'
+    env[PARENT_ENV] = str(os.getpid())  # the nodes stop if this process dies (hexa_ros.runtime)
     argvs = {s.name: [str(executable_path(s.package, s.executable)), *ros_args(s, files[s.name])] for s in specs}
     (work / 'logs').mkdir(exist_ok=True)
     procs = _Processes()
@@ -236,6 +237,6 @@ def _run_processes(
         return monitor.summary
     finally:
         procs.stop()
-        executor.shutdown()
+        shutdown_executor(executor)
         monitor.destroy_node()
         rclpy.shutdown(context=ctx)

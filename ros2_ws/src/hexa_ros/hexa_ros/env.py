@@ -16,10 +16,13 @@ from pathlib import Path
 
 PROFILE_FILENAME = 'fastdds_loopback.xml'
 DEFAULT_RMW = 'rmw_fastrtps_cpp'
-# Fast DDS' default port mapping leaves domain ids 0..232 usable; 0 is everyone's default,
-# so generated ids stay inside [FIRST_DOMAIN_ID, LAST_DOMAIN_ID].
+# The DDS port mapping (7400 + 250 * domain + ...) puts domains above 101 inside Linux's
+# ephemeral port range (32768-60999), where any socket's outgoing port may take a participant's
+# discovery port: ROS 2's "About Domain ID" says choose 0..101 on Linux. 0 is everyone's default,
+# so generated ids stay inside [FIRST_DOMAIN_ID, LAST_DOMAIN_ID] (ROS's own domain_coordinator
+# hands out 1..100 for its tests).
 FIRST_DOMAIN_ID = 1
-LAST_DOMAIN_ID = 200
+LAST_DOMAIN_ID = 101
 
 _domain_counter = itertools.count()
 

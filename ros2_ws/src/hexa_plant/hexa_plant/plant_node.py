@@ -516,7 +516,8 @@ class PlantNode(Node):
             else [f'its {self._startup_step} ({time.monotonic() - self._startup_t0:.0f} s so far)']
         )
         if self.core is None:
-            return ['cam (/hexa/setpoints, /hexa/nominal_path)'] + startup
+            tables = ', '.join(self.resolve_topic_name(t) for t in (topics.SETPOINTS, topics.NOMINAL_PATH))
+            return [f'cam ({tables})'] + startup
         if startup:
             return startup
         if not self.started:

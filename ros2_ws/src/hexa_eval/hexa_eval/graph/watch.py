@@ -59,8 +59,16 @@ def watch_run(monitor_spin, monitor, procs, n_ticks: int, progress, stop_flag, r
                         f'plant: not started within {STARTUP_S:.0f} s and no status for '
                         f'{monitor.status_age_s():.1f} s (hung or gone)'
                     )
-                who = ', '.join(st.get('waiting_for') or []) or 'unknown'
-                raise GraphError(f'not started within {STARTUP_S:.0f} s: the plant is waiting for {who}')
+                waiting = st.get('waiting_for') or []
+                who = ', '.join(waiting) or 'unknown'
+                # what the nodes it waits for last logged (a crash loop, a hang in start-up, or
+                # nothing: a discovery problem)
+                named = [n for n in waiting if procs is not None and n in procs.logs]
+                logs = [f'{n}: {procs.tail(n) or "(no output)"}' for n in named]
+                raise GraphError(
+                    f'not started within {STARTUP_S:.0f} s: the plant is waiting for {who}'
+                    + (f' ({"; ".join(logs)})' if logs else '')
+                )
         elif time.monotonic() - t0 > STARTUP_S:
             raise GraphError(f'plant: no status within {STARTUP_S:.0f} s of the start')
         if monitor.summary is not None and 'error' in monitor.summary:

@@ -55,6 +55,9 @@ IMPORT_KEYS = {
 ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python', 'rosidl_runtime_py'}
 # Tests' imports only: the build tool of the test that builds my_servo with colcon
 TEST_ONLY = {'setuptools'}
+# The tests' own helper modules (tests/ros/trip_law.py, ...): files of this tree, not dependencies
+TEST_HELPERS = {p.stem for p in (ROOT / 'tests').rglob('*.py')} - {'conftest'}
+TEST_HELPERS = {name for name in TEST_HELPERS if not name.startswith('test_')}
 
 
 def is_ros_package(name: str) -> bool:
@@ -140,7 +143,7 @@ def test_every_module_a_package_s_tests_import_is_declared(name):
     declared = depends(root, 'exec_depend', 'depend', 'test_depend') | pip_comment(root)
     missing = {}
     for module, files in imported_top_modules(_test_files(name)).items():
-        if module in PACKAGES or module in TEST_ONLY:
+        if module in PACKAGES or module in TEST_ONLY or module in TEST_HELPERS:
             continue  # another hexa package: the built workspace (see the module docstring)
         key = key_of(module)
         if (key[4:] if key.startswith('pip:') else key) not in declared:

@@ -1,5 +1,7 @@
 import os
+import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -27,3 +29,18 @@ def short_config():
     from hexa_eval.runner import SimConfig
 
     return SimConfig(task=SHORT_LINE)
+
+
+@pytest.fixture
+def trip_profile(tmp_path, monkeypatch):
+    """A controller profile whose servo law (tests/ros/trip_law.py) aborts at tick .tick: .path is
+    the YAML file. The law is found by name in this process and in every servo node process."""
+    here = str(Path(__file__).parent)
+    monkeypatch.syspath_prepend(here)
+    monkeypatch.setenv('PYTHONPATH', here + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    path = tmp_path / 'trip.yaml'
+    path.write_text('name: trips\nservo: trip_law:TripAt\nservo_params: {kp_1_s: 300, ki_1_s2: 0, kd: 0, kff: 1}\n')
+    import trip_law
+
+    yield SimpleNamespace(path=path, tick=trip_law.TRIP_TICK)
+    sys.modules.pop('trip_law', None)

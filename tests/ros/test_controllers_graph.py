@@ -3,8 +3,6 @@ abort ends the run as a result (the ticks before it evaluated, the abort in the 
 bag, `hexa analyze` giving it back)."""
 
 import dataclasses
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -14,49 +12,13 @@ from hexa_eval.bag import analyze_bag
 from hexa_eval.graph.launcher import run_graph
 from hexa_eval.runner import simulate
 
-TRIP_TICK = 60
-TRIP = textwrap.dedent(
-    f'''
-    from hexa_cnc.exceptions import ControllerAbort
-    from hexa_cnc.servo import PidServo
-
-
-    class TripOnAxis(PidServo):
-        """Trips its following error at tick {TRIP_TICK}: in process the six axes' law, in the graph every
-        servo node's (each trips at the same tick; the first abort is the run's)."""
-
-        def __init__(self, n_axes, T_s_s, **gains):
-            super().__init__(n_axes, T_s_s, **gains)
-            self.k = 0
-
-        def _trip(self):
-            if self.k == {TRIP_TICK}:
-                raise ControllerAbort('following_error', 'joint 3 following error', axis=3, value_mm=1.5, limit_mm=1.0)
-            self.k += 1
-
-        def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None):
-            self._trip()
-            return super().step(setpoint_mm, setpoint_velocity_mm_s, measured_mm)
-
-        def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None):
-            self._trip()
-            return super().step_one(setpoint_mm, setpoint_velocity_mm_s, measured_mm)
-    '''
-)
 PID = 'name: my-pid\nservo: pid\nservo_params: {kp_1_s: 200.0, ki_1_s2: 50.0, kd: 0.0, kff: 1.0}\n'
 
 
 @pytest.fixture
-def profiles(tmp_path, monkeypatch):
-    (tmp_path / 'hexa_graph_trip.py').write_text(TRIP)
-    (tmp_path / 'trip.yaml').write_text(
-        'name: trips\nservo: hexa_graph_trip:TripOnAxis\nservo_params: {kp_1_s: 300, ki_1_s2: 0, kd: 0, kff: 1}\n'
-    )
+def profiles(tmp_path):
     (tmp_path / 'pid.yaml').write_text(PID)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setenv('PYTHONPATH', str(tmp_path) + ':' + __import__('os').environ.get('PYTHONPATH', ''))
-    yield tmp_path
-    sys.modules.pop('hexa_graph_trip', None)
+    return tmp_path
 
 
 @pytest.mark.parametrize(
@@ -82,14 +44,14 @@ def test_a_profile_through_the_graph_gives_the_bits_of_hexa_sim(
 
 
 @pytest.mark.parametrize('composed', [False, True])
-def test_an_abort_in_the_graph_is_the_abort_of_hexa_sim(short_config, profiles, tmp_path, composed):
-    config = dataclasses.replace(short_config, controller=str(profiles / 'trip.yaml'))
+def test_an_abort_in_the_graph_is_the_abort_of_hexa_sim(short_config, trip_profile, tmp_path, composed):
+    config = dataclasses.replace(short_config, controller=str(trip_profile.path))
     sim = simulate(config)
     graph = run_graph(config, composed=composed, bag_dir=tmp_path / 'bag')
     assert sim.abort == graph.abort
-    assert graph.abort['tick'] == TRIP_TICK and graph.abort['code'] == 'following_error'
+    assert graph.abort['tick'] == trip_profile.tick and graph.abort['code'] == 'following_error'
     assert graph.summary == sim.summary and np.isfinite(graph.summary.finish_um)
-    assert len(graph.ticks.t_s) == TRIP_TICK
+    assert len(graph.ticks.t_s) == trip_profile.tick
     assert_array_equal(graph.ticks.measured_mm, sim.ticks.measured_mm)
     again = analyze_bag(tmp_path / 'bag')  # the bag alone: the abort and the ticks before it
     assert again.abort == sim.abort and again.summary == sim.summary

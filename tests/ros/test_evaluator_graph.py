@@ -8,8 +8,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
-import textwrap
 import threading
 import time
 from pathlib import Path
@@ -27,35 +25,6 @@ from hexa_ros.env import apply_loopback_defaults, fresh_domain_id, run_environme
 SHORT_LINE = str(Path(__file__).with_name('short_line.yaml'))
 OK, WARN, ERROR = 0, 1, 2
 WAIT_S = 60.0
-
-TRIP_TICK = 60
-TRIP = textwrap.dedent(
-    f'''
-    from hexa_cnc.exceptions import ControllerAbort
-    from hexa_cnc.servo import PidServo
-
-
-    class TripAt(PidServo):
-        """Trips a following error at tick {TRIP_TICK} (every servo node's law: the first abort is the run's)."""
-
-        def __init__(self, n_axes, T_s_s, **gains):
-            super().__init__(n_axes, T_s_s, **gains)
-            self.k = 0
-
-        def _trip(self):
-            if self.k == {TRIP_TICK}:
-                raise ControllerAbort('following_error', 'joint 3 following error', axis=3, value_mm=1.5, limit_mm=1.0)
-            self.k += 1
-
-        def step(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None):
-            self._trip()
-            return super().step(setpoint_mm, setpoint_velocity_mm_s, measured_mm)
-
-        def step_one(self, setpoint_mm, setpoint_velocity_mm_s, measured_mm, setpoint_accel_mm_s2=None):
-            self._trip()
-            return super().step_one(setpoint_mm, setpoint_velocity_mm_s, measured_mm)
-    '''
-)
 
 
 def run_namespace() -> str:
@@ -208,29 +177,22 @@ def test_a_run_out_of_tolerance_warns_live_and_at_the_end(probe_domain, tmp_path
     assert all(d[1] == OK for d in live if d[3]['within_tolerance'] is True)
 
 
-def test_an_aborting_controller_warns_with_the_abort(probe_domain, tmp_path, monkeypatch):
-    (tmp_path / 'hexa_eval_trip.py').write_text(TRIP)
-    (tmp_path / 'trip.yaml').write_text(
-        'name: trips\nservo: hexa_eval_trip:TripAt\nservo_params: {kp_1_s: 300, ki_1_s2: 0, kd: 0, kff: 1}\n'
-    )
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setenv('PYTHONPATH', str(tmp_path) + ':' + os.environ.get('PYTHONPATH', ''))  # the servo processes
+def test_an_aborting_controller_warns_with_the_abort(probe_domain, trip_profile):
     probe, domain = probe_domain
-    config = SimConfig(task=SHORT_LINE, tolerance_um=50.0, controller=str(tmp_path / 'trip.yaml'))
-    try:
-        sim = simulate(config)
-        graph = run_graph(config, domain_id=domain)
-    finally:
-        sys.modules.pop('hexa_eval_trip', None)
-    assert graph.abort == sim.abort and graph.abort['tick'] == TRIP_TICK
+    config = SimConfig(task=SHORT_LINE, tolerance_um=50.0, controller=str(trip_profile.path))
+    sim = simulate(config)
+    graph = run_graph(config, domain_id=domain)
+    assert graph.abort == sim.abort and graph.abort['tick'] == trip_profile.tick
     stamp, level, message, values = probe.final()
     assert level == WARN
     assert message == (
-        'run summary: aborted by the controller (following_error): joint 3 following error at tick 60 '
+        'run summary: aborted by the controller (following_error): joint 3 following error '
+        f'at tick {trip_profile.tick} '
         f'(t = {sim.abort["t_s"]:.4f} s)'
     )
     assert values['aborted'] == sim.abort and values['finish_um'] == sim.summary.finish_um
-    assert probe.wait(lambda p: len(p.errors) >= TRIP_TICK, 5.0) and len(probe.errors) == TRIP_TICK  # before it
+    n = trip_profile.tick  # every tick before it
+    assert probe.wait(lambda p: len(p.errors) >= n, 5.0) and len(probe.errors) == n
 
 
 def _start(specs, files, env, logs: Path) -> dict:

@@ -154,6 +154,9 @@ def test_third_order_without_errors_deviates_less_than_005_um(task):
     assert first.summary.dev_max_um > 100 * r.summary.dev_max_um
 
 
+_WHOLE_RUNS: dict = {}
+
+
 @pytest.mark.parametrize('blocks', [1, 7, 100])
 @pytest.mark.parametrize(
     'kw',
@@ -162,7 +165,7 @@ def test_third_order_without_errors_deviates_less_than_005_um(task):
         dict(task='paper-arc', order=1, errors=OFF),
         dict(task='paper-arc', order=21, seed=4),
         dict(task='paper-line', servo='pid'),
-        dict(task='tests/hexa_cam/programs/helix.nc', order=5),
+        dict(task='tests/hexa_eval/helix_one_turn.nc', order=5),
     ],
     ids=['line', 'arc-o1-off', 'arc-o21', 'line-pid', 'helix-o5'],
 )
@@ -171,7 +174,10 @@ def test_a_streamed_run_has_the_summary_of_the_whole_run_bit_for_bit(monkeypatch
     chunk boundaries everywhere, also inside arcs and at the relative error's tick before)."""
     import hexa_eval.runner as runner
 
-    whole = simulate(SimConfig(**kw))
+    key = repr(sorted(kw.items()))  # the whole run once per case, not once per block size
+    if key not in _WHOLE_RUNS:
+        _WHOLE_RUNS[key] = simulate(SimConfig(**kw))
+    whole = _WHOLE_RUNS[key]
     monkeypatch.setattr(runner, 'STREAM_BLOCKS', blocks)
     streamed = simulate(SimConfig(**kw), keep_ticks=False)
     assert streamed.ticks is None and streamed.errors is None

@@ -20,6 +20,7 @@ from hexa_cnc.linuxcnc_real import session as lsession
 from hexa_eval.exceptions import GraphError
 from hexa_eval.graph.plan import node_plan
 from hexa_eval.runner import SimConfig
+from hexa_ros.env import fresh_domain_id
 
 WHY = lsession.linuxcnc_available()
 STREAM_TOL_MM = 1e-6  # halsampler's 6 decimals
@@ -64,7 +65,7 @@ def test_paper_line_through_the_real_linuxcnc_in_the_graph(tmp_path):
     for attempt in (1, 2):
         bag = tmp_path / f'bag{attempt}'
         try:
-            result = run_graph(config, mode='realtime', bag_dir=bag, domain_id=222)
+            result = run_graph(config, mode='realtime', bag_dir=bag, domain_id=fresh_domain_id())
             break
         except GraphError as exc:
             # Seen under load (any controller): the plant's 'running' status recorded after its 'done'
@@ -120,7 +121,7 @@ def test_the_bridge_stopped_or_killed_leaves_nothing_of_linuxcnc(sig):
     removes the dead one's directory and what that shutdown left of its IPC."""
     uid = pwd.getpwnam(lsession.RTAPI_USER).pw_uid
     before = lsession.Snapshot.take()
-    env = {**os.environ, 'ROS_DOMAIN_ID': '224', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(fresh_domain_id()), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     node = subprocess.Popen(
         [sys.executable, '-m', 'hexa_cnc.linuxcnc_bridge_node', '--ros-args', '-p', 'task:=paper-line'],
         env=env,
@@ -138,17 +139,24 @@ def test_the_bridge_stopped_or_killed_leaves_nothing_of_linuxcnc(sig):
             node.wait()
     assert rc == (0 if sig == signal.SIGINT else -signal.SIGKILL), node.stderr.read().decode()[-500:]
     nothing = {'shm': [], 'sem': [], 'dev_shm': [], 'sockets': [], 'processes': [], 'lock': False}
+    # Ctrl-C: the node closed its session itself, nothing is left. SIGKILL: LinuxCNC shuts itself
+    # down, no process, lock or socket is left; its shutdown may leave IPC of the session account
+    # (seen: NML's semaphore), which the next start sweeps with the directory.
+    judged = nothing.keys() if sig == signal.SIGINT else nothing.keys() - {'shm', 'sem', 'dev_shm'}
     deadline = time.monotonic() + 30
-    while any((left := before.left_by(lsession.Snapshot.take(), uid)).values()) and time.monotonic() < deadline:
+    while time.monotonic() < deadline:
+        left = before.left_by(lsession.Snapshot.take(), uid)
+        if not any(left[k] for k in judged):
+            break
         time.sleep(0.3)
-    if sig == signal.SIGINT:
-        assert left == nothing  # the node closed its session itself
-    else:
-        # LinuxCNC shut itself down: no process, lock or socket; its shutdown may leave IPC of the
-        # session account (seen: NML's semaphore), which the next start sweeps with the directory
-        assert {k: v for k, v in left.items() if k not in ('shm', 'sem', 'dev_shm')} == {
-            k: v for k, v in nothing.items() if k not in ('shm', 'sem', 'dev_shm')
-        }
-        assert set(lsession.sweep_stale_sessions()) & dirs
+    assert {k: left[k] for k in judged} == {k: nothing[k] for k in judged}
+    if sig == signal.SIGKILL:  # the sweep, as the next start runs it, once the shutdown has let go
+        swept = set()
+        while time.monotonic() < deadline:
+            swept |= set(lsession.sweep_stale_sessions())
+            if before.left_by(lsession.Snapshot.take(), uid) == nothing:
+                break
+            time.sleep(0.3)
+        assert swept & dirs
         assert before.left_by(lsession.Snapshot.take(), uid) == nothing
     assert not set(Path(lsession.SESSION_PARENT).glob(lsession.SESSION_PREFIX + '*')) & dirs

@@ -22,20 +22,21 @@ def profiles(tmp_path):
 
 
 @pytest.mark.parametrize(
-    'profile, derivatives, name',
+    'profile, derivatives, name, composed',
     [
-        ('pid.yaml', 'analytic', 'my-pid'),
-        ('jtc', 'positions_only', 'jtc'),
-        ('jtc', 'analytic', 'jtc'),
-        ('linuxcnc', 'analytic', 'linuxcnc'),  # its own planner in the follower node, on the believed machine
+        ('pid.yaml', 'analytic', 'my-pid', False),
+        # JTC's sampler in the follower: the nodes' wire is the same composed (and 5x faster to start)
+        ('jtc', 'positions_only', 'jtc', True),
+        ('jtc', 'analytic', 'jtc', True),
+        ('linuxcnc', 'analytic', 'linuxcnc', False),  # its own planner in the follower node, on the believed machine
     ],
 )
 def test_a_profile_through_the_graph_gives_the_bits_of_hexa_sim(
-    short_config, profiles, tmp_path, profile, derivatives, name
+    short_config, profiles, tmp_path, profile, derivatives, name, composed
 ):
     controller = str(profiles / profile) if profile.endswith('.yaml') else profile
     config = dataclasses.replace(short_config, controller=controller, derivatives=derivatives)
-    graph = run_graph(config, bag_dir=tmp_path / 'bag')
+    graph = run_graph(config, composed=composed, bag_dir=tmp_path / 'bag')
     sim = simulate(config)
     assert graph.summary == sim.summary
     for field in ('setpoint_mm', 'measured_mm', 'command_mm_s', 'position_mm'):

@@ -54,7 +54,8 @@ def test_an_executor_shut_down_leaves_nothing_to_print(kind):
 LAUNCHER = """
 import os, subprocess, sys, time
 env = {**os.environ, 'HEXA_LAUNCHER_PID': str(os.getpid())}
-node = subprocess.Popen([sys.executable, '-c', sys.argv[1]], env=env, start_new_session=True)
+log = open(os.environ['NODE_LOG'], 'w')
+node = subprocess.Popen([sys.executable, '-c', sys.argv[1]], env=env, stderr=log, start_new_session=True)
 print(node.pid, flush=True)
 time.sleep(600)
 """
@@ -89,7 +90,8 @@ def test_a_node_whose_launcher_is_killed_stops_itself(tmp_path):
     """A `hexa run` SIGKILLed (the OOM killer, a test timeout) cannot stop its nodes; each node sees
     its parent gone and stops as on Ctrl-C (on_stop runs: the recorder closes its bag)."""
     stopped = tmp_path / 'stopped'
-    env = {**os.environ, 'STOPPED_FILE': str(stopped), 'ROS_DOMAIN_ID': str(fresh_domain_id())}
+    log = tmp_path / 'node.log'
+    env = {**os.environ, 'STOPPED_FILE': str(stopped), 'NODE_LOG': str(log), 'ROS_DOMAIN_ID': str(fresh_domain_id())}
     launcher = subprocess.Popen([sys.executable, '-c', LAUNCHER, NODE], env=env, stdout=subprocess.PIPE, text=True)
     node_pid = None
     try:
@@ -102,6 +104,7 @@ def test_a_node_whose_launcher_is_killed_stops_itself(tmp_path):
         while _pid_alive(node_pid) and time.monotonic() < t_end:
             time.sleep(0.05)
         assert not _pid_alive(node_pid) and stopped.read_text() == 'stopped'
+        assert log.read_text() == f'idle: its launcher (pid {launcher.pid}) is gone; stopping\n'
     finally:
         if launcher.poll() is None:
             launcher.kill()

@@ -205,7 +205,10 @@ def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> 
             print(f'{exc}', file=sys.stderr)
             return EXIT_BAD_PARAMETER
         executor.add_node(node)
-        spin_until(executor, parent_gone(), stop)
+        gone = parent_gone()
+        spin_until(executor, gone, stop)
+        if gone():
+            print(f'{node.get_name()}: its launcher (pid {os.environ[PARENT_ENV]}) is gone; stopping', file=sys.stderr)
     finally:
         if node is not None:
             stop_nodes(executor, [node])

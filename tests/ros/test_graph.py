@@ -521,6 +521,29 @@ def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(proces
     assert bad.returncode == 2 and bad.stderr.strip() == f'{tmp_path}: not a rosbag2 bag (no metadata.yaml)'
 
 
+def test_analyze_opens_the_bag_once_and_reports_its_reading(process_run, monkeypatch):
+    """One rosbags Reader for both passes (opening one parses every topic's QoS: ~1 s on the paper
+    line), and progress(done, total) over the bag's messages, ending at total."""
+    from hexa_eval import bag as bag_module
+
+    result, bag, *_ = process_run
+    opened = []
+
+    class Counting(bag_module.Reader):
+        def open(self):
+            opened.append(self)
+            super().open()
+
+    monkeypatch.setattr(bag_module, 'Reader', Counting)
+    calls = []
+    again = analyze_bag(bag, progress=lambda done, total: calls.append((done, total)))
+    total = sum(message_counts(bag).values())
+    assert len(opened) == 1 + 1  # analyze_bag's, and message_counts' just now
+    assert calls[-1] == (total, total) and len(calls) == total // bag_module.PROGRESS_EVERY + 1
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls) and {t for _, t in calls} == {total}
+    assert again.summary == result.summary
+
+
 def test_launcher_rejects_bad_requests_in_one_line(tmp_path, short):
     with pytest.raises(GraphError, match=r'^--mode offline: expected one of lockstep, realtime$'):
         run_graph(short, mode='offline')

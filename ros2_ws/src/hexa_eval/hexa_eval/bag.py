@@ -14,6 +14,7 @@ analyze` refuses a bag that names another one, or none.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from collections import defaultdict
@@ -83,6 +84,11 @@ class Stream:
     truncated: bool = False
     messages: int = 0  # complete messages read from a truncated file
     cut_at: int = 0  # bytes of the file that held complete records
+    # An open rosbags Reader (opened_stream) that every pass over the bag reuses: opening one parses
+    # metadata.yaml and each topic's offered QoS with ruamel (0.96 s of the paper line's 3.6 s
+    # `hexa analyze`, which reads the bag twice)
+    reader: Reader | None = None
+    total: int | None = None  # messages in the bag (an intact one; None when streamed)
 
 
 @dataclass(frozen=True)
@@ -128,6 +134,27 @@ def stream_of(path: str | Path) -> Stream:
     if not path.exists():
         raise BagError(f'{path}: no such bag')
     raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+
+
+@contextlib.contextmanager
+def opened_stream(path: str | Path):
+    """stream_of(path) with the bag's reader open for the block (a truncated MCAP: no reader)."""
+    stream = stream_of(path)
+    if stream.truncated:
+        yield stream
+        return
+    try:
+        reader = Reader(Path(path))
+        reader.open()
+    except Exception as exc:  # rosbags' reader errors: a damaged or foreign bag
+        first = str(exc).splitlines()[0] if str(exc) else ''
+        raise BagError(f'{path}: cannot read the bag ({type(exc).__name__}: {first})') from None
+    stream.reader, stream.total = reader, reader.message_count
+    try:
+        yield stream
+    finally:
+        stream.reader = None
+        reader.close()
 
 
 def _stream_records(stream: Stream, topics=None):
@@ -210,7 +237,7 @@ def _records(path: str | Path, topics=None, stream: Stream | None = None):
         yield from _stream_records(stream, topics)
         return
     try:
-        with Reader(path) as reader:
+        with contextlib.nullcontext(stream.reader) if stream.reader is not None else Reader(path) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn, t, data in reader.messages(connections=conns):
                 yield conn, t, data
@@ -549,20 +576,30 @@ def _complete_stamps(streams: TickStreams, t0_ns: int, T_s_ns: int) -> list[int]
     return out
 
 
-def analyze_bag(path: str | Path, *, partial: bool = False):
+PROGRESS_EVERY = 1000  # messages read between two progress calls
+
+
+def analyze_bag(path: str | Path, *, partial: bool = False, progress=None):
     """SimResult recomputed from a bag alone: the run's SimConfig from /hexa/config, the
     tick grid and FKP fallbacks from the plant's final /hexa/status, every tick from the
     streams; evaluated by hexa_eval.runner.evaluate like `hexa sim` and the evaluator.
 
     A run that did not finish (no final status: killed; or a truncated MCAP) is a BagError,
     unless ``partial``: then the result holds the metrics over every complete tick from the
-    first (lock-step), and ``result.partial`` says how far the run got."""
+    first (lock-step), and ``result.partial`` says how far the run got. ``progress(done,
+    total)`` is called as the messages are read (total None for a truncated bag)."""
+    import time
+
+    wall0 = time.perf_counter()
+    with opened_stream(path) as stream:
+        return _analyze_stream(path, stream, partial, progress, wall0)
+
+
+def _analyze_stream(path, stream: Stream, partial: bool, progress, wall0: float):
     import time
 
     from hexa_eval.runner import evaluate, evaluate_partial, prepare
 
-    wall0 = time.perf_counter()
-    stream = stream_of(path)
     docs = _json_docs(path, ('/hexa/config', '/hexa/status', '/hexa/abort'), stream)
     config_doc = docs['/hexa/config'][-1] if docs['/hexa/config'] else None
     if config_doc is None:
@@ -578,11 +615,16 @@ def analyze_bag(path: str | Path, *, partial: bool = False):
         raise BagError(f'{path}: the run did not finish (last /hexa/status state: {state}){cut}')
     prep = prepare(config)
     streams = TickStreams()
+    n = 0
     try:
-        for topic, _, data in read_raw(path, stream=stream):
+        for n, (topic, _, data) in enumerate(read_raw(path, stream=stream), 1):
             streams.add(topic, data)
+            if progress is not None and n % PROGRESS_EVERY == 0:
+                progress(n, stream.total)
     except wire.WireError as exc:
         raise BagError(f'{path}: {exc}') from None
+    if progress is not None:
+        progress(n, n)  # read; what is left (the evaluation) is a fraction of it
     if finished:
         realtime = status.get('mode') == 'realtime'
         ticks = streams.ticks(

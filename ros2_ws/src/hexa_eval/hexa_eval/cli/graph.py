@@ -111,8 +111,10 @@ def cmd_analyze(args) -> int:
     import sys
 
     from hexa_eval.bag import analyze_bag
+    from hexa_eval.cli.progress import progress_bar
 
-    result = analyze_bag(Path(args.bag), partial=True)
+    with progress_bar('reading the bag') as progress:
+        result = analyze_bag(Path(args.bag), partial=True, progress=progress)
     partial = result.partial
     title = f'{result.config.task} on {result.config.machine}: from {args.bag}'
     if partial is not None:

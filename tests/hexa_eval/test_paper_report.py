@@ -156,3 +156,103 @@ def test_the_html_report_is_one_self_contained_file(report):
     assert len(parser.captions) == 3 and all(len(c) > 40 for c in parser.captions)
     assert 'http://' not in html and 'https://' not in html
     assert 'Conclusion' in html and 'Provenance' in html
+
+
+# -- the other studies' figures, read as an engineer would ------------------------------------------
+from hexa_eval.report import format_um as _format_um  # noqa: E402
+from hexa_eval.studies import paper_report  # noqa: E402
+from hexa_eval.studies.budget import Budget, BudgetRow  # noqa: E402
+from hexa_eval.studies.feasibility import Cell, FeasibilityMap  # noqa: E402
+from hexa_eval.studies.montecarlo import MonteCarlo  # noqa: E402
+
+UNIT = re.compile(r'\((µm|m/min|ms)\)$|^draws$|^error source')  # a unit, or what is counted / named
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The Figure each *_figure call saved (its PNG is written as well)."""
+    figures = []
+    save = paper_report._save
+
+    def keep(fig, path):
+        figures.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(paper_report, '_save', keep)
+    return figures
+
+
+def _read_at_a_glance(fig):
+    """Every axis labelled with its unit; every title inside the figure (a study's label names every
+    error source: it must wrap, not run off the edges)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    width = fig.bbox.width
+    titles = [ax.title for ax in fig.axes] + ([fig._suptitle] if fig._suptitle is not None else [])
+    for t in titles:
+        if t.get_text():
+            box = t.get_window_extent(renderer)
+            assert box.x0 >= 0 and box.x1 <= width, (t.get_text(), box.x0, box.x1, width)
+    for ax in fig.axes:
+        assert UNIT.search(ax.get_xlabel()) and UNIT.search(ax.get_ylabel()), (ax.get_xlabel(), ax.get_ylabel())
+
+
+def _inside(ax, x, y):
+    (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+    return x0 <= x <= x1 and y0 <= y <= y1
+
+
+ALL_ERRORS = SimConfig()  # every error source on: the longest label
+
+
+def test_the_budget_figure_gives_every_sources_value_even_below_a_visible_bar(drawn, tmp_path):
+    rows = [
+        BudgetRow('cad', ['cad_max_mm=0.001'], 1.62e-6, 0.0),
+        BudgetRow('sensor', ['sensor_max_mm=0.001'], 8.545, 8.5),
+        BudgetRow('configuration', ['configuration_max_mm=0.01'], 26.318, 26.3),
+        BudgetRow('timing', ['timing_max_s=1e-05'], 1.73e-4, 1.7e-4),
+    ]
+    budget = Budget(ALL_ERRORS, 'finish_um', (0,), rows, 1.62e-6, 31.681, feed_used_m_min=30.0)
+    assert budget.label == "paper-line, order 3, T_p 10 ms, F_r 30 m/min (the task's)"
+    paper_report.budget_figure(budget, tmp_path / 'b.png')
+    (ax,) = drawn[0].axes
+    _read_at_a_glance(drawn[0])
+    labels = [t.get_text() for t in ax.texts]
+    assert labels == [_format_um(r.finish_um) for r in rows] == ['1.62e-6', '8.545', '26.318', '1.73e-4']
+    assert all(_inside(ax, t.xy[0], t.xy[1]) for t in ax.texts)
+    assert ax.get_xlim()[1] > 31.681  # 'all together' is on the figure
+
+
+def test_the_feasibility_figure_shows_every_cell_also_when_none_is_feasible(drawn, tmp_path):
+    tps = (5.0, 10.0, 20.0)
+    cells = {}
+    for tp, status, feed in zip(tps, ('limit', 'above', 'failed'), (41.0, 120.0, None)):
+        cells[(1, tp)] = Cell(1, tp, status, feed)
+        cells[(3, tp)] = Cell(3, tp, 'none')
+    fmap = FeasibilityMap(
+        ALL_ERRORS.replace(tolerance_um=10.0), (1, 3), tps, (5.0, 120.0), 2.0, 'finish_um', (0,), cells
+    )
+    paper_report.feasibility_figure(fmap, tmp_path / 'f.png')
+    (ax,) = drawn[0].axes
+    _read_at_a_glance(drawn[0])
+    assert list(ax.get_xticks()) == list(tps)
+    crosses = [ln for ln in ax.get_lines() if ln.get_marker() == 'x']
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == list(tps)  # order 3: none anywhere
+    assert all(_inside(ax, x, y) for x, y in crosses[0].get_xydata())
+    order1 = next(ln for ln in ax.get_lines() if ln.get_label() == 'order 1')
+    assert all(_inside(ax, x, y) for x, y in order1.get_xydata() if np.isfinite(y))
+    assert [t.get_text() for t in ax.texts] == ['≥', '?']
+
+
+def test_the_montecarlo_figure_counts_draws_in_whole_numbers(drawn, tmp_path):
+    values = np.random.default_rng(3).gamma(4.0, 6.0, 20)
+    mc = MonteCarlo(ALL_ERRORS, 'finish_um', tuple(range(20)), values, tolerance_um=10.0, feed_used_m_min=30.0)
+    paper_report.montecarlo_figure(mc, tmp_path / 'mc.png')
+    ax_h, ax_r = drawn[0].axes
+    _read_at_a_glance(drawn[0])
+    assert all(float(v).is_integer() for v in ax_h.get_yticks()) and all(
+        float(v).is_integer() for v in ax_r.get_xticks()
+    )
+    assert sum(p.get_height() for p in ax_h.patches) == 20
+    for ln in ax_r.get_lines():
+        assert all(_inside(ax_r, x, y) for x, y in ln.get_xydata())

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -22,6 +21,7 @@ from hexa_eval.exceptions import BudgetError
 from hexa_eval.runner import SimConfig
 from hexa_eval.studies.engine import STATUS_OK, Engine
 from hexa_eval.studies.montecarlo import check_metric
+from hexa_eval.studies.spec import case_label
 from hexa_plant.errors import SOURCES, ErrorModel
 
 
@@ -48,6 +48,7 @@ class Budget:
     all_off_um: float
     all_on_um: float
     notes: list[str] = field(default_factory=list)
+    feed_used_m_min: float | None = None  # the runs' feedrate (the task's when the config has none)
 
     @property
     def excess_sum_um(self) -> float:
@@ -55,11 +56,7 @@ class Budget:
 
     @property
     def label(self) -> str:
-        c = self.config
-        return (
-            f'{Path(c.task).stem}, order {"2+1" if c.order == 21 else c.order}, T_p {c.T_p_s * 1e3:g} ms, '
-            f'F_r {"task" if c.feed_m_min is None else f"{c.feed_m_min:g}"} m/min'
-        )
+        return case_label(self.config, self.feed_used_m_min)
 
     def table_text(self) -> str:
         from hexa_eval.report import format_um, render_table
@@ -132,4 +129,4 @@ def error_budget(
         if len(sources) < len(SOURCES)
         else []
     )
-    return Budget(config, metric, seeds, rows, floor, medians['all'], notes)
+    return Budget(config, metric, seeds, rows, floor, medians['all'], notes, records[0].get('feed_used_m_min'))

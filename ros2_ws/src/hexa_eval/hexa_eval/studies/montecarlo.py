@@ -23,7 +23,7 @@ import numpy as np
 from hexa_eval.runner import SimConfig
 from hexa_eval.studies.engine import STATUS_OK, Engine
 from hexa_eval.studies.keys import run_key
-from hexa_eval.studies.spec import Run
+from hexa_eval.studies.spec import Run, case_label
 from hexa_eval.studies.sweep import run_table
 from hexa_eval.studies.table import COLUMN_TYPES, METRIC_NAMES, TABLE_NAME, read_rows
 
@@ -61,15 +61,12 @@ class MonteCarlo:
     failed: list[tuple[int, str]] = field(default_factory=list)
     settle_rel: float = SETTLE_REL
     tolerance_um: float | None = None
+    feed_used_m_min: float | None = None  # the draws' feedrate (the task's when the config has none)
 
     @property
     def label(self) -> str:
-        c = self.config
-        return (
-            f'{Path(c.task).stem}, order {"2+1" if c.order == 21 else c.order}, T_p {c.T_p_s * 1e3:g} ms, '
-            f'F_r {"task" if c.feed_m_min is None else f"{c.feed_m_min:g}"} m/min, '
-            f'errors {", ".join(c.errors.enabled()) or "off"}'
-        )
+        errors = ', '.join(self.config.errors.enabled()) or 'off'
+        return f'{case_label(self.config, self.feed_used_m_min)}, errors {errors}'
 
     @property
     def ok_values(self) -> np.ndarray:
@@ -171,4 +168,5 @@ def monte_carlo(
             values[i] = rec[metric]
         else:
             failed.append((seeds[i], 'not run' if rec is None else (rec.get('error') or f'no {metric}')))
-    return MonteCarlo(config, metric, seeds, values, failed, settle_rel, config.tolerance_um)
+    feed = next((r.get('feed_used_m_min') for r in records if r is not None and r['status'] == STATUS_OK), None)
+    return MonteCarlo(config, metric, seeds, values, failed, settle_rel, config.tolerance_um, feed)

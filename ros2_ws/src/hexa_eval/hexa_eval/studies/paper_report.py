@@ -21,7 +21,9 @@ from typing import Any, Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
+from hexa_eval.figures import palette
 from hexa_eval.report import (
     HEADERS,
     VALUE_COLUMNS,
@@ -420,6 +422,15 @@ def write_paper_report(
 
 
 # -- the other studies ----------------------------------------------------------------------------
+TITLE_CHARS = 80  # a study's label (every error source named) wraps rather than runs off the figure
+
+
+def _wrapped(title: str) -> str:
+    import textwrap
+
+    return textwrap.fill(title, TITLE_CHARS)
+
+
 def _save(fig: Figure, path) -> Path:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -433,11 +444,13 @@ def montecarlo_figure(mc, path) -> Path:
     fig = Figure(figsize=(10.0, 4.5), layout='constrained')
     ax_h, ax_r = fig.subplots(1, 2)
     x = mc.values[np.isfinite(mc.values)]
-    ax_h.hist(x, bins=max(5, min(50, int(math.sqrt(max(1, x.size))))), color='tab:blue')
+    ax_h.hist(x, bins=max(5, min(50, int(math.sqrt(max(1, x.size))))), color=palette.REFERENCE)
     ax_h.set_xlabel(f'{mc.metric} (µm)')
     ax_h.set_ylabel('draws')
     if mc.tolerance_um is not None:
-        ax_h.axvline(mc.tolerance_um, color='k', ls='--', lw=0.8, label=f'tolerance {mc.tolerance_um:g} µm')
+        ax_h.axvline(
+            mc.tolerance_um, color=palette.TOLERANCE, ls='--', lw=0.8, label=f'tolerance {mc.tolerance_um:g} µm'
+        )
         ax_h.legend(fontsize='small')
     n = np.arange(1, x.size + 1)
     for name in ('median', 'p95', 'max'):
@@ -445,9 +458,11 @@ def montecarlo_figure(mc, path) -> Path:
     ax_r.set_xlabel('draws')
     ax_r.set_ylabel(f'{mc.metric} (µm)')
     ax_r.legend(fontsize='small')
+    ax_h.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of draws
+    ax_r.xaxis.set_major_locator(MaxNLocator(integer=True))
     for ax in (ax_h, ax_r):
         ax.grid(True, lw=0.3)
-    fig.suptitle(f'Monte Carlo: {mc.label}, {x.size} draws')
+    fig.suptitle(_wrapped(f'Monte Carlo: {mc.label}, {x.size} draws'))
     return _save(fig, path)
 
 
@@ -489,26 +504,35 @@ def _provenance(doc: Document, prov: dict | None) -> None:
 
 
 def feasibility_figure(fmap, path) -> Path:
-    """Highest feasible feedrate against T_p, one line per order; HSM and UHSM marked."""
+    """Highest feasible feedrate against T_p, one line per order; HSM and UHSM marked. A cell where
+    even the lowest feed is out of tolerance is a cross on the T_p axis, one that failed a '?'."""
     fig = Figure(figsize=(7.5, 5.0), layout='constrained')
     ax = fig.subplots()
     tps = list(fmap.cycles_ms)
     lo, hi = fmap.feed_range
     for order in fmap.orders:
-        y = [fmap.cell(order, tp).max_feed_m_min for tp in tps]
-        shown = [np.nan if v is None else v for v in y]
-        ax.plot(tps, shown, marker='o', label=f'order {order_label(order)}')
-        for tp, c in zip(tps, (fmap.cell(order, tp) for tp in tps)):
+        cells = [fmap.cell(order, tp) for tp in tps]
+        shown = [np.nan if c.max_feed_m_min is None else c.max_feed_m_min for c in cells]
+        (line,) = ax.plot(tps, shown, marker='o', label=f'order {order_label(order)}')
+        none = [tp for tp, c in zip(tps, cells) if c.status == 'none']
+        if none:
+            label = f'order {order_label(order)}: out of tolerance even at {lo:g} m/min'
+            ax.plot(none, [0.0] * len(none), ls='none', marker='x', ms=9, mew=2, color=line.get_color(), label=label)
+        for tp, c in zip(tps, cells):
             if c.status == 'above':
                 ax.annotate('≥', (tp, hi), textcoords='offset points', xytext=(4, 4), fontsize='small')
+            elif c.status == 'failed':
+                ax.annotate('?', (tp, 0.0), textcoords='offset points', xytext=(0, 6), ha='center', color='tab:red')
     ax.axhline(HSM_MIN_FEED_M_MIN, color='0.3', ls='--', lw=0.8, label=f'HSM from {HSM_MIN_FEED_M_MIN:g} m/min')
     ax.axhline(UHSM_FEED_M_MIN, color='0.3', ls=':', lw=0.8, label=f'UHSM {UHSM_FEED_M_MIN:g} m/min')
+    ax.set_xticks(tps)
+    ax.set_xlim(min(tps) - 0.1 * (max(tps) - min(tps) or 1.0), max(tps) + 0.1 * (max(tps) - min(tps) or 1.0))
     ax.set_xlabel('T_p (ms)')
     ax.set_ylabel(f'highest F_r with {fmap.metric} ≤ {fmap.tolerance_um:g} µm (m/min)')
-    ax.set_ylim(0, hi * 1.08)
+    ax.set_ylim(-0.04 * hi, hi * 1.08)
     ax.grid(True, lw=0.3)
     ax.legend(fontsize='small')
-    ax.set_title(f'Feasibility map: {fmap.label}')
+    ax.set_title(_wrapped(f'Feasibility map: {fmap.label}'))
     return _save(fig, path)
 
 
@@ -523,7 +547,7 @@ def feasibility_document(fmap, figure: str | None = None, prov: dict | None = No
         f'top of the range is within, "none" when even {lo:g} m/min is not. HSM from '
         f'{HSM_MIN_FEED_M_MIN:g} m/min, UHSM {UHSM_FEED_M_MIN:g} m/min.'
     )
-    doc.table(headers, rows, left=2)
+    doc.table(headers, rows, left=1)
     if figure:
         doc.figure(
             figure,
@@ -543,16 +567,20 @@ def budget_figure(budget, path) -> Path:
     fig = Figure(figsize=(7.5, 4.5), layout='constrained')
     ax = fig.subplots()
     names = [r.source for r in budget.rows]
-    ax.barh(names, [r.finish_um for r in budget.rows], color='tab:blue')
+    bars = ax.barh(names, [r.finish_um for r in budget.rows], color=palette.REFERENCE)
+    # each bar's value at its end: a source far below the others (1e-6 µm) has no visible bar
+    ax.bar_label(bars, labels=[format_um(r.finish_um) for r in budget.rows], padding=3, fontsize='small')
+    ax.margins(x=0.12)
     ax.axvline(budget.all_on_um, color='tab:red', lw=1.0, label=f'all together {format_um(budget.all_on_um)} µm')
     ax.axvline(
         budget.all_off_um, color='0.3', ls='--', lw=0.8, label=f'none (kinematics) {format_um(budget.all_off_um)} µm'
     )
     ax.invert_yaxis()
+    ax.set_ylabel('error source (on alone)')
     ax.set_xlabel(f'{budget.metric} with the source alone (µm)')
     ax.grid(True, axis='x', lw=0.3)
     ax.legend(fontsize='small')
-    ax.set_title(f'Error budget: {budget.label}')
+    ax.set_title(_wrapped(f'Error budget: {budget.label}'))
     return _save(fig, path)
 
 

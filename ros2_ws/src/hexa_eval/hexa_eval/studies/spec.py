@@ -87,6 +87,21 @@ def _round(x: float) -> float:
     return float(f'{x:.{SIGNIFICANT_DIGITS}g}')
 
 
+def case_label(c: SimConfig, feed_used_m_min: float | None = None) -> str:
+    """The run a study repeats, in words: task, order, T_p and F_r; when the config leaves the
+    feedrate to the task, the feed its runs used (their records' feed_used_m_min)."""
+    if isinstance(c.feed_m_min, str):  # 'auto', 'auto:F'
+        feed = f'F_r {c.feed_m_min}'
+    elif c.feed_m_min is not None:
+        feed = f'F_r {c.feed_m_min:g} m/min'
+    elif feed_used_m_min is not None:
+        feed = f"F_r {feed_used_m_min:g} m/min (the task's)"
+    else:
+        feed = "the task's F_r"
+    order = '2+1' if c.order == 21 else str(c.order)
+    return f'{Path(c.task).stem}, order {order}, T_p {c.T_p_s * 1e3:g} ms, {feed}'
+
+
 def configure(base: SimConfig, **params) -> SimConfig:
     """``base`` with spec parameters (names of PARAMS, times in ms) applied."""
     changes = {}

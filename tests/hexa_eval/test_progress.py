@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from hexa_eval.bag import message_counts
+
 SHORT_LINE = str(Path(__file__).resolve().parents[1] / 'ros' / 'short_line.yaml')
 ANSI = re.compile(r'\x1b\[[0-9;?]*[A-Za-z]')
 COUNT = re.compile(r'(\d+)/(\d+|\?)')
@@ -127,3 +129,30 @@ def test_the_text_output_has_no_terminal_codes_on_stdout(argv):
     text = out.decode('utf-8')
     assert '\x1b' not in text and '━' not in text  # the bar stayed on stderr
     assert text.splitlines()[0] == f'{SHORT_LINE} on paper'
+
+
+def test_calibrate_counts_its_steps_and_its_monte_carlo_its_calibrations(tmp_path):
+    code, out, err = run_in_terminal('calibrate', 'paper', '--out', str(tmp_path), '--json')
+    assert code == 0, err[-5:]
+    assert json.loads(out.decode('utf-8'))['observable']  # nothing else on stdout
+    assert check_bar(err, 'calibrate', total=2)[0] == (0, 2)  # identify, write the outputs
+    code, out, err = run_in_terminal('calibrate', 'paper', '--monte-carlo', '3', '--json')
+    assert code == 0, err[-5:]
+    assert json.loads(out.decode('utf-8'))['draws'] == 3
+    check_bar(err, 'calibrations', total=3)
+
+
+def test_analyze_shows_its_reading_of_the_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    run = subprocess.run(
+        [sys.executable, '-m', 'hexa_eval.cli', 'run', SHORT_LINE, '--composed', '--bag', str(bag), '--json'],
+        capture_output=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-500:]
+    code, out, err = run_in_terminal('analyze', str(bag), '--json')
+    assert code == 0, err[-5:]
+    again, ran = json.loads(out.decode('utf-8')), json.loads(run.stdout)  # nothing else on stdout
+    assert (again['finish_um'], again['dev_max_um']) == (ran['finish_um'], ran['dev_max_um'])
+    total = sum(message_counts(bag).values())
+    check_bar(err, 'reading the bag', total=total)

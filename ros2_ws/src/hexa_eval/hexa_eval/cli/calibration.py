@@ -123,6 +123,7 @@ def _check_task(task: str, machine: str) -> None:
 def cmd_calibrate(args) -> int:
     from hexa_eval.calibration.campaign import load_campaign
     from hexa_eval.calibration.run import calibrate, evaluate_task, monte_carlo, write_outputs
+    from hexa_eval.cli.progress import counted, progress_bar
     from hexa_plant.config import load_machine
 
     true_seed = _int('--true-seed', args.true_seed, 0, MAX_SEED) or 0
@@ -144,7 +145,17 @@ def cmd_calibrate(args) -> int:
     if draws:
         if select is not None:
             raise UsageError('--monte-carlo and --select exclude each other (select once, then run the campaign)')
-        mc = monte_carlo(campaign, nominal, machine_ref, draws, true_seed, task=args.evaluate, prior_mm=prior_mm)
+        with progress_bar('calibrations', total=draws) as progress:
+            mc = monte_carlo(
+                campaign,
+                nominal,
+                machine_ref,
+                draws,
+                true_seed,
+                task=args.evaluate,
+                progress=progress,
+                prior_mm=prior_mm,
+            )
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             (out / 'montecarlo.json').write_text(json.dumps(mc, indent=1), encoding='utf-8')
@@ -166,15 +177,20 @@ def cmd_calibrate(args) -> int:
             print(render_table(['quantity', 'median', '5 %', '95 %'], rows), end='')
         return 0
 
-    cal = calibrate(campaign, nominal, true_seed, select=select, noise_seed=noise_seed, prior_mm=prior_mm)
-    if cal.observable and args.evaluate:
+    # the steps: identify; cut the task with each machine model (--evaluate); write the outputs (--out)
+    with counted('calibrate', 1 + bool(args.evaluate) + (out is not None)) as step:
+        cal = calibrate(campaign, nominal, true_seed, select=select, noise_seed=noise_seed, prior_mm=prior_mm)
+        step()
+        if cal.observable and args.evaluate:
+            if out is not None:
+                evaluate_task(cal, args.evaluate, out, machine_ref)
+            else:
+                with tempfile.TemporaryDirectory(prefix='hexa-calib-') as tmp:
+                    evaluate_task(cal, args.evaluate, Path(tmp), machine_ref)
+            step()
         if out is not None:
-            evaluate_task(cal, args.evaluate, out, machine_ref)
-        else:
-            with tempfile.TemporaryDirectory(prefix='hexa-calib-') as tmp:
-                evaluate_task(cal, args.evaluate, Path(tmp), machine_ref)
-    if out is not None:
-        write_outputs(cal, out)
+            write_outputs(cal, out)
+            step()
     s = cal.summary()
     if args.json:
         print(json.dumps(s))

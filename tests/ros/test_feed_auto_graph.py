@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hexa_eval.bag import analyze_bag
 from hexa_eval.graph.launcher import run_graph
 from hexa_eval.graph.plan import node_plan
 
@@ -40,8 +41,13 @@ def sim(config):
 
 
 @pytest.fixture(scope='module')
-def graph(config, tmp_path_factory):
-    return run_graph(config, bag_dir=tmp_path_factory.mktemp('feed-auto') / 'bag')
+def graph_bag(tmp_path_factory):
+    return tmp_path_factory.mktemp('feed-auto') / 'bag'
+
+
+@pytest.fixture(scope='module')
+def graph(config, graph_bag):
+    return run_graph(config, bag_dir=graph_bag)
 
 
 def _plan(doc):
@@ -56,7 +62,7 @@ def test_the_plan_slows_the_task_down(sim):
     assert f['achieved_mean_feed_m_min'] < 0.5 * f['programmed_mean_feed_m_min']
 
 
-def test_graph_and_hexa_sim_give_the_same_bits_and_the_same_feed_plan(graph, sim):
+def test_graph_and_hexa_sim_give_the_same_bits_and_the_same_feed_plan(graph, graph_bag, sim):
     assert graph.summary.to_dict() == sim.summary.to_dict()
     for name in TICK_ARRAYS:
         np.testing.assert_array_equal(getattr(graph.ticks, name), getattr(sim.ticks, name), err_msg=name)
@@ -64,6 +70,8 @@ def test_graph_and_hexa_sim_give_the_same_bits_and_the_same_feed_plan(graph, sim
     assert _plan(graph.feed_plan) == pytest.approx(_plan(sim.feed_plan), rel=0, abs=0)
     doc = graph.to_dict()
     assert _plan(doc['feed_plan']) == _plan(sim.to_dict()['feed_plan'])
+    again = analyze_bag(graph_bag)  # `hexa analyze`: the plan again, from the bag alone
+    assert _plan(again.feed_plan) == _plan(graph.feed_plan) and again.summary == graph.summary
     assert doc['feed_plan']['simulated_mean_cutting_feed_m_min'] == pytest.approx(
         sim.feed_plan['achieved_mean_feed_m_min'], rel=0.05
     )

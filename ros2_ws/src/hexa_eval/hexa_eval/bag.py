@@ -598,7 +598,7 @@ def analyze_bag(path: str | Path, *, partial: bool = False, progress=None):
 def _analyze_stream(path, stream: Stream, partial: bool, progress, wall0: float):
     import time
 
-    from hexa_eval.runner import evaluate, evaluate_partial, prepare
+    from hexa_eval.runner import _cut_path, _plan_report, evaluate, evaluate_partial, prepare
 
     docs = _json_docs(path, ('/hexa/config', '/hexa/status', '/hexa/abort'), stream)
     config_doc = docs['/hexa/config'][-1] if docs['/hexa/config'] else None
@@ -646,6 +646,8 @@ def _analyze_stream(path, stream: Stream, partial: bool, progress, wall0: float)
             config, ticks, errors, summary, status, time.perf_counter() - wall0, task_feed_m_min(prep.task)
         )
         result.controller = prep.profile.summary()
+        # feed auto: the plan and the simulated feed, as hexa sim and the evaluator report them
+        result.feed_plan = _plan_report(prep, *_cut_path(prep, ticks.t_s, ticks.position_mm))
         if aborted:
             result.abort = {k: v for k, v in aborts[0].items() if k != 'node'}
         return result

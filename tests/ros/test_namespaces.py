@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from hexa_eval.bag import message_counts, read_raw
+from hexa_eval.bag import message_counts, read_messages, read_raw
 from hexa_eval.exceptions import GraphError
 from hexa_eval.graph.launcher import run_graph
-from hexa_eval.graph.plan import node_plan, ros_args
+from hexa_eval.graph.plan import FRAME_NODES, node_plan, ros_args
 from hexa_eval.runner import SimConfig, simulate
 from hexa_ros import wire
 from hexa_ros.env import fresh_domain_id
@@ -54,7 +54,13 @@ def test_two_lockstep_graphs_share_a_domain_under_two_namespaces(tmp_path):
         assert m1_ticks.wait(300)
         assert 'm1' not in out, out.get('m1')
         out['m2'] = run_graph(
-            two, composed=True, bag_dir=bag, domain_id=domain, namespace='/m2', progress=progress_of('m2')
+            two,
+            composed=True,
+            bag_dir=bag,
+            domain_id=domain,
+            namespace='/m2',
+            frame_prefix='m2/',
+            progress=progress_of('m2'),
         )
         m2_done = time.monotonic()
     finally:
@@ -85,10 +91,42 @@ def test_two_lockstep_graphs_share_a_domain_under_two_namespaces(tmp_path):
     # ... and the frame tree the recorder derives from the poses, on tf2's own absolute topics
     assert all(t.startswith('/m2/') for t in counts.keys() - {'/tf', '/tf_static'}), sorted(counts)
     assert counts['/tf'] == n2 and counts['/tf_static'] == 1
+    # --frame-prefix m2/: every frame id of m2 is its own (m1's are base, platform, tool)
+    frames = {
+        topic: {frame_ids(m) for _, _, m in read_messages(bag, {topic})}
+        for topic in ('/m2/tool_pose', '/m2/errors', '/m2/nominal_path', '/m2/markers', '/tf', '/tf_static')
+    }
+    assert frames == {
+        '/m2/tool_pose': {('m2/base',)},
+        '/m2/errors': {('m2/base',)},
+        '/m2/nominal_path': {('m2/base',)},
+        '/m2/markers': {('m2/base',)},
+        '/tf': {('m2/base', 'm2/platform')},
+        '/tf_static': {('m2/platform', 'm2/tool')},
+    }
     assert '/m2/axis_6/command' in counts and '/m2/summary' in counts
     # /m2/clock is m2's plant's alone: its ticks never go back (m1's would interleave)
     clock = [wire.read_clock(data) for _, _, data in read_raw(bag, {'/m2/clock'})]
     assert len(clock) == counts['/m2/clock'] and clock == sorted(clock) and len(set(clock)) >= n2
+
+
+def frame_ids(msg) -> tuple:
+    """The frame ids a message names: its header's, its markers', or its transforms' (parent, child)."""
+    if hasattr(msg, 'transforms'):
+        return tuple(sorted({f for t in msg.transforms for f in (t.header.frame_id, t.child_frame_id)}))
+    if hasattr(msg, 'markers'):
+        return tuple(sorted({m.header.frame_id for m in msg.markers}))
+    return (msg.header.frame_id,)
+
+
+def test_a_frame_prefix_goes_to_every_node_that_stamps_a_frame_and_a_bad_one_is_refused(tmp_path):
+    specs = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None, frame_prefix='cell_1/m2/')
+    assert {s.name for s in specs if s.params.get('frame_prefix') == 'cell_1/m2/'} == set(FRAME_NODES)
+    plain = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None)
+    assert all('frame_prefix' not in s.params for s in plain)  # '': the nodes' default
+    for bad in ('m2', '/m2/', '2m/', 'm 2/', 'm2//'):
+        with pytest.raises(GraphError, match=r"^--frame-prefix '.*': must be '' or names"):
+            node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None, frame_prefix=bad)
 
 
 def test_the_plan_puts_every_node_in_the_namespace_with_its_clock(tmp_path):

@@ -243,6 +243,13 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
         ['-p', 'tolerance_m:=2.0'],
         'evaluator: tolerance_m=2.0: must be a finite number from 0 to 1 m',
     ),
+    (
+        'hexa_plant',
+        'plant',
+        ['-p', 'frame_prefix:=m2'],
+        "plant: frame_prefix='m2': must be '' or names (letters, digits, _; not starting with a digit) each "
+        'followed by /, e.g. m2/',
+    ),
 ]
 
 

@@ -23,7 +23,7 @@ from hexa_plant.config import load_machine
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_plant.kinematics import quaternions_from_matrices
 from hexa_ros import conversions, qos, topics
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import FRAME_PREFIX, ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 
@@ -63,6 +63,7 @@ PARAMS = [
         1e-4,
         'CAD precision of the Cartesian points [m] (0: off)',
     ),
+    FRAME_PREFIX,  # of the nominal path's frame
 ]
 
 
@@ -97,7 +98,7 @@ class Cam(Node):
             self.create_publisher(type(_table_msg(table)), topics.SETPOINTS, qos.TABLE),
         ]
         self._pubs[0].publish(String(data=json.dumps(task.to_document())))
-        self._pubs[1].publish(_path_msg(path))
+        self._pubs[1].publish(_path_msg(path, p['frame_prefix'] + conversions.BASE_FRAME))
         self._pubs[2].publish(_table_msg(table))
         self.get_logger().debug(f'{task.name}: {table.t_s.shape[0]} set-points, {path.n_points} path points')
 
@@ -109,14 +110,16 @@ def _table_msg(table):
     return conversions.trajectory(0, conversions.LEG_NAMES, times_ns, *table.sent())
 
 
-def _path_msg(path) -> Path:
+def _path_msg(path, frame_id: str = conversions.BASE_FRAME) -> Path:
     """The theoretical path as hexa_plant.seeds.PathSeeds.from_path reads it: integer-ns stamps
     from 0, float64 positions, quaternions_from_matrices(R); the plant seeds Newton from it."""
     msg = Path()
-    msg.header.frame_id = conversions.BASE_FRAME
+    msg.header.frame_id = frame_id
     stamps = seconds_to_ns(path.t_s)
     q = quaternions_from_matrices(path.R)
-    msg.poses = [conversions.pose_stamped(int(stamps[j]), path.position_mm[j], q[j]) for j in range(stamps.shape[0])]
+    msg.poses = [
+        conversions.pose_stamped(int(stamps[j]), path.position_mm[j], q[j], frame_id) for j in range(stamps.shape[0])
+    ]
     return msg
 
 

@@ -85,7 +85,7 @@ from hexa_ros.lockstep import (
     align_timer,
     realtime_start_ns,
 )
-from hexa_ros.params import ParamSpec, declare_all, refusal_of
+from hexa_ros.params import FRAME_PREFIX, ParamSpec, declare_all, refusal_of
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -139,6 +139,7 @@ PARAMS = (
             choices=FKP_BATCHES,
         ),
         ParamSpec('mode', 'lockstep', 'timing mode', choices=('lockstep', 'realtime')),
+        FRAME_PREFIX,  # of the tool pose's frame
     ]
     + _field_specs('errors', ErrorModel(), ERROR_LIMITS)
     + _field_specs('axis', AxisLimits(), AXIS_LIMITS)
@@ -152,6 +153,7 @@ class PlantNode(Node):
         super().__init__('plant', **kwargs)
         setup_sim_time(self)  # before any timer: how /clock is read (hexa_ros.sim_time)
         self.p = p = declare_all(self, PARAMS)
+        self.base_frame = p['frame_prefix'] + conversions.BASE_FRAME
         self.realtime = p['mode'] == 'realtime'
         try:
             self.N = block_ticks(p['T_p_s'], p['T_s_s'])
@@ -409,7 +411,7 @@ class PlantNode(Node):
         self.progress.touch()  # an FKP backlog shrinking is progress (watchdog)
         q = quaternions_from_matrices(R)
         for j, k in enumerate(ks):
-            self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), position[j], q[j], conversions.BASE_FRAME))
+            self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), position[j], q[j], self.base_frame))
 
     def _track(self, lengths, command_ticks):
         """Realtime poses of one batch, in one stacked Newton call.

@@ -41,7 +41,7 @@ from hexa_plant.exceptions import MachineError
 from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
 from hexa_ros.exceptions import ParameterError
-from hexa_ros.params import ParamSpec, declare_all
+from hexa_ros.params import FRAME_PREFIX, ParamSpec, declare_all
 from hexa_ros.runtime import node_main
 from hexa_ros.timers import create_timer
 
@@ -79,9 +79,7 @@ PARAMS = [
         "platform joint position error (the plant's), uniform(±max) [m]",
     ),
     ParamSpec('rate_hz', DEFAULT_RATE_HZ, 'marker frames per second of sim time (tool pose stamps)', low=0.1, high=1e4),
-    ParamSpec(
-        'frame_prefix', '', 'prefix of the frame ids base, platform, tool (two machines in one domain: m1/, m2/)'
-    ),
+    FRAME_PREFIX,
 ]
 
 #: markers: every frame reaches a late or slow reader (the recorder) as the control streams do.

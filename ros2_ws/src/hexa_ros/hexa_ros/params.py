@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 from decimal import Decimal, localcontext
 from fractions import Fraction
@@ -183,6 +184,10 @@ class ParamSpec:
     unset: float | int | None = None
     #: The core field the parameter carries (SI_PARAMETERS); '' when it is the name itself.
     field: str = ''
+    #: A string parameter's form: a regular expression the whole value must match, and the rule
+    #: the refusal states
+    pattern: str | None = None
+    pattern_rule: str = ''
 
     @classmethod
     def of(
@@ -288,6 +293,8 @@ class ParamSpec:
             return f'{dataclasses.replace(si, nullable=False).rule()}, or {self.unset!r} (not set)'
         if self.choices is not None:
             return 'one of ' + ', '.join(map(str, self.choices))
+        if self.pattern is not None:
+            return self.pattern_rule
         if self.low is not None and self.high is not None:
             return f'from {self.low} to {self.high}'
         return f'{_TYPE_NAMES.get(self.ptype, "of the declared type")}'
@@ -312,7 +319,22 @@ class ParamSpec:
                 return f'{self.name}={value!r}: must be {self.rule()}'
         if self.choices is not None and value not in self.choices:
             return f'{self.name}={value!r}: must be {self.rule()}'
+        if self.pattern is not None and not (isinstance(value, str) and re.fullmatch(self.pattern, value)):
+            return f'{self.name}={value!r}: must be {self.rule()}'
         return None
+
+
+#: The prefix of a machine's frame ids (base, platform, tool), as robot_state_publisher's
+#: frame_prefix: '' for one machine; m2/ for a second one in the same ROS domain, whose /tf would
+#: otherwise name the same frames. The nodes that stamp a frame id (cam, plant, evaluator,
+#: visualizer) take it; `hexa run --frame-prefix` sets it on all of them.
+FRAME_PREFIX = ParamSpec(
+    'frame_prefix',
+    '',
+    "prefix of this machine's frame ids base, platform, tool ('' for one machine; m2/ for a second one in the domain)",
+    pattern=r'(?:[A-Za-z_][A-Za-z0-9_]*/)*',
+    pattern_rule="'' or names (letters, digits, _; not starting with a digit) each followed by /, e.g. m2/",
+)
 
 
 _TYPE_NAMES = {
@@ -458,6 +480,8 @@ def range_text(spec: ParamSpec) -> str:
         return 'one of ' + ', '.join(map(str, spec.choices))
     if spec.low is not None and spec.high is not None:
         return f'[{spec.low!r}, {spec.high!r}]'
+    if spec.pattern is not None:
+        return spec.pattern_rule
     return ''
 
 

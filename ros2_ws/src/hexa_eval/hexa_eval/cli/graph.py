@@ -50,6 +50,16 @@ def check_namespace(namespace: str) -> str:
     return absolute_namespace(namespace)
 
 
+def check_frame_prefix(prefix: str) -> str:
+    """--frame-prefix: what the nodes' frame_prefix parameter accepts (hexa_ros.params.FRAME_PREFIX)."""
+    from hexa_ros.params import FRAME_PREFIX
+
+    why = FRAME_PREFIX.problem(prefix)
+    if why is not None:
+        raise UsageError(f'--frame-prefix {prefix!r}: {why.split(": ", 1)[1]}')
+    return prefix
+
+
 def print_timing(result, args) -> None:
     """The realtime footer: missed servo cycles (JSON: missed_cycles, missed_cycle_share)."""
     if args.json or getattr(result, 'mode', 'lockstep') != 'realtime':
@@ -66,6 +76,7 @@ def cmd_run(args) -> int:
     config = sim_config(args)
     replace = _replacements(args.replace)
     namespace = check_namespace(args.namespace)
+    frame_prefix = check_frame_prefix(args.frame_prefix)
     if args.bag is not None:
         check_bag(args.bag)
     if args.keep is not None:
@@ -89,6 +100,7 @@ def cmd_run(args) -> int:
                 keep_dir=args.keep,
                 viz=not args.no_viz,
                 namespace=namespace,
+                frame_prefix=frame_prefix,
             )
     finally:
         for s, handler in previous.items():
@@ -151,6 +163,14 @@ def register(subparsers) -> None:
         default=DEFAULT_NAMESPACE,
         help='ROS namespace of every node and topic (default %(default)s: /hexa/...; lock-step /clock '
         'is NS/clock): two runs in two namespaces share one ROS domain',
+    )
+    p.add_argument(
+        '--frame-prefix',
+        metavar='P',
+        default='',
+        help="prefix of the machine's frame ids (base, platform, tool), as robot_state_publisher's "
+        'frame_prefix: m2/ gives m2/base ... to a second machine in the domain, whose /tf would otherwise '
+        "name the first one's frames (default '')",
     )
     p.add_argument('--bag', metavar='DIR', help='record every topic into a new rosbag2 bag (MCAP) there')
     p.add_argument(

@@ -91,6 +91,7 @@ def run_graph(
     keep_dir=None,
     viz: bool = True,
     namespace: str = DEFAULT_NAMESPACE,
+    frame_prefix: str = '',
 ):
     """Run the node graph for config and return its hexa_eval.bag.RunResult (a SimResult).
 
@@ -101,7 +102,8 @@ def run_graph(
     on_started({node: pid}) is called once every process has been started; executor
     ('events' or 'single', see hexa_ros.runtime) is what every node spins on. Every node, and
     the launcher's own monitor, runs in ``namespace`` (its /clock too, in lock-step): two runs in
-    two namespaces share one ROS domain. viz: run the visualizer (the machine as markers,
+    two namespaces share one ROS domain; frame_prefix (m2/) keeps their frame trees apart (the
+    tool pose, the errors, the markers and /tf name m2/base ...). viz: run the visualizer (the machine as markers,
     hexa_plant.visualizer_node). keep_dir (an existing directory): the generated parameter files
     <node>.yaml and the node logs logs/<node>.log go there and stay (otherwise into a temporary
     directory, removed at the end).
@@ -130,6 +132,7 @@ def run_graph(
             shared_servo_input=composed and serial_executor(executor),
             viz=viz,
             namespace=namespace,
+            frame_prefix=frame_prefix,
         )
         files = {s.name: write_params(work, s) for s in specs}
         if composed:

@@ -32,6 +32,9 @@ NODE_ENTRY_POINTS = topics.NODE_ENTRY_POINTS
 
 # Node start order: observers first so they match every stream from its start; the plant last.
 START_ORDER = {'recorder': 0, 'evaluator': 1, 'plant': 3}
+# The nodes that stamp a frame id (hexa_ros.params.FRAME_PREFIX): the nominal path, the tool pose,
+# the errors, the markers and /tf
+FRAME_NODES = ('cam', 'plant', 'evaluator', 'visualizer')
 
 
 # Readers the plant waits for before tick 0: six servos (composed: their one shared
@@ -219,16 +222,21 @@ def node_plan(
     shared_servo_input: bool = False,
     viz: bool = True,
     namespace: str = topics.DEFAULT_NAMESPACE,
+    frame_prefix: str = '',
 ) -> list[NodeSpec]:
     """The run's nodes with their parameters (what the generated YAML files hold), all in
     ``namespace``; the recorder only when there is a bag to write. shared_servo_input: the servos
     read joint_states through one subscription (composed, hexa_ros.fanout). viz: the visualizer (an
-    observer of the tool poses; the plant does not wait for it)."""
-    from hexa_ros.params import ros_parameters
+    observer of the tool poses; the plant does not wait for it). frame_prefix: of the frame ids of
+    every node that stamps one (FRAME_NODES), set only when not ''."""
+    from hexa_ros.params import FRAME_PREFIX, ros_parameters
 
     why = topics.namespace_problem(namespace)
     if why is not None:
         raise GraphError(f'--namespace {namespace}: not a ROS namespace: {why}')
+    why = FRAME_PREFIX.problem(frame_prefix)
+    if why is not None:
+        raise GraphError(f'--frame-prefix {frame_prefix!r}: {why.split(": ", 1)[1]}')
     ns = topics.absolute_namespace(namespace)
     from hexa_eval.nodes.evaluator_node import flatten_config
 
@@ -408,6 +416,10 @@ def node_plan(
                 },
             )
         )
+    if frame_prefix:
+        for spec in specs:
+            if spec.name in FRAME_NODES:
+                spec.params['frame_prefix'] = frame_prefix
     # the evaluator's diagnostics: ERROR when one of the run's nodes leaves the graph mid-run
     next(s for s in specs if s.name == 'evaluator').params['expected_nodes'] = [s.name for s in specs]
     for s in specs:  # core units -> the nodes' SI parameters, through each node's own rows

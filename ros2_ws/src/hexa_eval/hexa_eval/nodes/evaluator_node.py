@@ -48,7 +48,7 @@ from hexa_eval.runner import SimConfig, _cut_path, _plan_report, prepare
 from hexa_plant.errors import LIMITS as ERROR_LIMITS
 from hexa_ros import conversions, qos, topics
 from hexa_ros.batch import TAKE_PERIOD_S, BatchReader
-from hexa_ros.params import ParamSpec, declare_all, parameter_name, si_limit
+from hexa_ros.params import FRAME_PREFIX, ParamSpec, declare_all, parameter_name, si_limit
 from hexa_ros.runtime import node_main
 from hexa_ros.sim_time import setup_sim_time
 from hexa_ros.timers import create_timer
@@ -107,7 +107,7 @@ def config_specs(default: SimConfig | None = None) -> list[ParamSpec]:
 
 def node_specs() -> list[ParamSpec]:
     """Every parameter the node declares: SimConfig's and its own (expected_nodes)."""
-    return config_specs() + [EXPECTED_NODES]
+    return config_specs() + [EXPECTED_NODES, FRAME_PREFIX]
 
 
 def _unset(limit):
@@ -137,10 +137,10 @@ def flatten_config(config: SimConfig) -> dict:
 
 
 def unflatten_config(values: dict) -> SimConfig:
-    """The SimConfig of the node's parameter values (its own, expected_nodes, left out)."""
+    """The SimConfig of the node's parameter values (its own, expected_nodes and frame_prefix, left out)."""
     doc = {}
     optional = {f for f, v in SimConfig().to_dict().items() if v is None}
-    values = {k: v for k, v in values.items() if k != EXPECTED_NODES.name}
+    values = {k: v for k, v in values.items() if k not in (EXPECTED_NODES.name, FRAME_PREFIX.name)}
     auto = values.pop('feed_plan', 'programmed') == 'auto'
     for name, value in values.items():
         if '.' in name:
@@ -204,7 +204,7 @@ class Evaluator(Node):
         self._pub_summary = self.create_publisher(String, topics.SUMMARY, qos.STATUS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self._pub_errors = self.create_publisher(JointState, topics.ERRORS, qos.OBSERVED)
-        self._write_errors = ErrorsWriter(conversions.BASE_FRAME)
+        self._write_errors = ErrorsWriter(values[FRAME_PREFIX.name] + conversions.BASE_FRAME)
         self._pub_config.publish(String(data=json.dumps(config_document(self.config))))  # + contract version
         streams = [
             (PoseStamped, topics.TOOL_POSE),

@@ -424,13 +424,18 @@ def contract_qos(topic, mode, config):
 
 def assert_reads_like_a_rosbag2_bag(seen, mode, config):
     """Every message decodes in both readers, the counts agree everywhere, each topic's log times are
-    non-decreasing (in the file too), every stream of the contract offers the contract's QoS."""
+    non-decreasing as read (in the file: as they arrived, then the held-back ones), every stream of the
+    contract offers the contract's QoS."""
     assert seen['counts'] == seen['summary_counts'] and sum(seen['counts'].values()) == seen['meta']['message_count']
     for topic, n in seen['counts'].items():
         by_mcap, by_rosbags = seen['mcap'].get(topic, []), seen['rosbags'].get(topic, [])
         assert len(by_mcap) == len(by_rosbags) == len(seen['in_file'].get(topic, [])) == n, topic
         assert [t for t, _ in by_mcap] == [t for t, _ in by_rosbags] == sorted(t for t, _ in by_mcap), topic
-        assert seen['in_file'].get(topic, []) == sorted(seen['in_file'].get(topic, [])), topic
+        # in the file: in log-time order as they arrived, then (written at close, sorted) any the
+        # recorder held back because they would have gone back in time (hexa_eval.nodes.recording:
+        # a writer the recorder discovered after the run had started delivers its history late)
+        in_file = seen['in_file'].get(topic, [])
+        assert sum(b < a for a, b in zip(in_file, in_file[1:])) <= 1, topic
         assert [stamp_of(m) for _, m in by_mcap] == [stamp_of(m) for _, m in by_rosbags], topic
     checked = 0
     for topic, profiles in seen['qos'].items():

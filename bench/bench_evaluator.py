@@ -11,23 +11,13 @@ Prints one JSON object. Usage: python bench/bench_evaluator.py [--task paper-lin
 import argparse
 import json
 import os
-import sys
 import threading
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ('hexa_common', 'hexa_ros', 'hexa_plant', 'hexa_cam', 'hexa_cnc', 'hexa_eval')
+from bench_graph import ament_index  # the colcon install prefixes, as bench_graph sets them
+
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 SAMPLE_S = 0.02
-
-
-def ament_index():
-    prefixes = [str(ROOT / 'ros2_ws' / 'install' / p) for p in PACKAGES]
-    if not all(Path(p).is_dir() for p in prefixes):
-        sys.exit('bench_evaluator: ros2_ws is not built; run `make build`')
-    os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(prefixes + [os.environ.get('AMENT_PREFIX_PATH', '')])
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
 def cpu_s(pid: int) -> float | None:

@@ -35,7 +35,7 @@ PROFILE_SKIP_TICKS = 20  # the first two blocks: start-up and the exact first po
 def ament_index():
     prefixes = [str(ROOT / 'ros2_ws' / 'install' / p) for p in PACKAGES]
     if not all(Path(p).is_dir() for p in prefixes):
-        sys.exit('bench_graph: ros2_ws is not built; run `make build`')
+        sys.exit(f'{Path(sys.argv[0]).stem}: ros2_ws is not built; run `make build`')  # bench_evaluator's too
     os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(prefixes + [os.environ.get('AMENT_PREFIX_PATH', '')])
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 

@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hexa_eval.exceptions import PlotError
-from hexa_eval.figures import Curve, errors_figure, errors_vs_time_figure, palette, plot_errors_vs_time
+from hexa_eval.figures import Curve, errors_figure, palette, plot_errors_vs_time
 from hexa_eval.figures.errors import envelope, window_samples
 
 T_S = 1e-3
@@ -138,7 +138,7 @@ def test_sparse_curves_are_plain_lines_without_zoom(tmp_path, figcheck):
     t1 = np.linspace(0, 1, 50)
     t2 = np.linspace(0, 2, 80)
     series = {'T_s 1 ms': (t1, t1, -t1), 'T_s 2 ms': (t2, t2**2, t2)}
-    fig = errors_vs_time_figure(None, series)
+    fig = errors_figure(None, series)
     assert fig.zooms['ez'] is None and len(fig.rows['ez'].collections) == 0
     assert [len(ln.get_xdata()) for ln in figcheck.data_lines(fig.rows['dev'])] == [80, 50]  # larger first
     # the profile is ε_z above its lowest point: −t1 from 0 to −1 becomes 1 − t1

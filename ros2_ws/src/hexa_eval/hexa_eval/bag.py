@@ -88,7 +88,11 @@ class Stream:
     # metadata.yaml and each topic's offered QoS with ruamel (0.96 s of the paper line's 3.6 s
     # `hexa analyze`, which reads the bag twice)
     reader: Reader | None = None
-    total: int | None = None  # messages in the bag (an intact one; None when streamed)
+
+    @property
+    def total(self) -> int | None:
+        """Messages in the bag, from its open reader (None when streamed)."""
+        return None if self.reader is None else self.reader.message_count
 
 
 @dataclass(frozen=True)
@@ -149,7 +153,7 @@ def opened_stream(path: str | Path):
     except Exception as exc:  # rosbags' reader errors: a damaged or foreign bag
         first = str(exc).splitlines()[0] if str(exc) else ''
         raise BagError(f'{path}: cannot read the bag ({type(exc).__name__}: {first})') from None
-    stream.reader, stream.total = reader, reader.message_count
+    stream.reader = reader
     try:
         yield stream
     finally:

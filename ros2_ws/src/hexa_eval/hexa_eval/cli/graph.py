@@ -51,12 +51,12 @@ def check_namespace(namespace: str) -> str:
 
 
 def check_frame_prefix(prefix: str) -> str:
-    """--frame-prefix: what the nodes' frame_prefix parameter accepts (hexa_ros.params.FRAME_PREFIX)."""
-    from hexa_ros.params import FRAME_PREFIX
+    """--frame-prefix: what the nodes' frame_prefix parameter accepts, checked before any node starts."""
+    from hexa_eval.graph.plan import frame_prefix_problem
 
-    why = FRAME_PREFIX.problem(prefix)
+    why = frame_prefix_problem(prefix)
     if why is not None:
-        raise UsageError(f'--frame-prefix {prefix!r}: {why.split(": ", 1)[1]}')
+        raise UsageError(why)
     return prefix
 
 

@@ -13,7 +13,7 @@ Figure, so what is drawn can be inspected before it is written. One module per c
 """
 
 from hexa_eval.figures.common import DPI, arc_length_mm
-from hexa_eval.figures.errors import X_AXES, Curve, errors_figure, errors_vs_time_figure, plot_errors_vs_time
+from hexa_eval.figures.errors import X_AXES, Curve, errors_figure, plot_errors_vs_time
 from hexa_eval.figures.path import nice_exaggeration, path_exaggerated_figure, plot_path_exaggerated
 from hexa_eval.figures.ticks import plot_tick_errors, tick_errors_figure
 
@@ -23,7 +23,6 @@ __all__ = [
     'Curve',
     'arc_length_mm',
     'errors_figure',
-    'errors_vs_time_figure',
     'nice_exaggeration',
     'path_exaggerated_figure',
     'plot_errors_vs_time',

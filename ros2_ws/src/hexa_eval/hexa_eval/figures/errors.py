@@ -332,19 +332,6 @@ def errors_figure(
     return fig
 
 
-def errors_vs_time_figure(
-    t_s: Any,
-    series: Mapping[str, Any],
-    *,
-    title: str | None = None,
-    tolerance_um: float | None = None,
-    tube_um: float | None = None,
-    x_axis: str = 'time',
-) -> Figure:
-    """errors_figure under the name the callers know (x_axis='arc' plots against s)."""
-    return errors_figure(t_s, series, title=title, tolerance_um=tolerance_um, tube_um=tube_um, x_axis=x_axis)
-
-
 def plot_errors_vs_time(
     t_s: Any,
     series: Mapping[str, Any],

@@ -212,6 +212,15 @@ def recorded_topics(mode: str, viz: bool = True) -> list[str]:
     )
 
 
+def frame_prefix_problem(prefix: str) -> str | None:
+    """'--frame-prefix P: must be ...' when P is not what the nodes' frame_prefix takes, else None."""
+    from hexa_ros.params import FRAME_PREFIX
+
+    if FRAME_PREFIX.problem(prefix) is None:
+        return None
+    return f'--frame-prefix {prefix!r}: must be {FRAME_PREFIX.rule()}'
+
+
 def node_plan(
     config: SimConfig,
     *,
@@ -229,14 +238,14 @@ def node_plan(
     read joint_states through one subscription (composed, hexa_ros.fanout). viz: the visualizer (an
     observer of the tool poses; the plant does not wait for it). frame_prefix: of the frame ids of
     every node that stamps one (FRAME_NODES), set only when not ''."""
-    from hexa_ros.params import FRAME_PREFIX, ros_parameters
+    from hexa_ros.params import ros_parameters
 
     why = topics.namespace_problem(namespace)
     if why is not None:
         raise GraphError(f'--namespace {namespace}: not a ROS namespace: {why}')
-    why = FRAME_PREFIX.problem(frame_prefix)
+    why = frame_prefix_problem(frame_prefix)
     if why is not None:
-        raise GraphError(f'--frame-prefix {frame_prefix!r}: {why.split(": ", 1)[1]}')
+        raise GraphError(why)
     ns = topics.absolute_namespace(namespace)
     from hexa_eval.nodes.evaluator_node import flatten_config
 

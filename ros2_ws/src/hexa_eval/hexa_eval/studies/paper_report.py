@@ -526,7 +526,8 @@ def feasibility_figure(fmap, path) -> Path:
     ax.axhline(HSM_MIN_FEED_M_MIN, color='0.3', ls='--', lw=0.8, label=f'HSM from {HSM_MIN_FEED_M_MIN:g} m/min')
     ax.axhline(UHSM_FEED_M_MIN, color='0.3', ls=':', lw=0.8, label=f'UHSM {UHSM_FEED_M_MIN:g} m/min')
     ax.set_xticks(tps)
-    ax.set_xlim(min(tps) - 0.1 * (max(tps) - min(tps) or 1.0), max(tps) + 0.1 * (max(tps) - min(tps) or 1.0))
+    pad = 0.1 * ((max(tps) - min(tps)) or 1.0)  # one T_p alone: a 1 ms span
+    ax.set_xlim(min(tps) - pad, max(tps) + pad)
     ax.set_xlabel('T_p (ms)')
     ax.set_ylabel(f'highest F_r with {fmap.metric} ≤ {fmap.tolerance_um:g} µm (m/min)')
     ax.set_ylim(-0.04 * hi, hi * 1.08)

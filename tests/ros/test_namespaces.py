@@ -124,7 +124,9 @@ def test_a_frame_prefix_goes_to_every_node_that_stamps_a_frame_and_a_bad_one_is_
     assert {s.name for s in specs if s.params.get('frame_prefix') == 'cell_1/m2/'} == set(FRAME_NODES)
     plain = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None)
     assert all('frame_prefix' not in s.params for s in plain)  # '': the nodes' default
-    for bad in ('m2', '/m2/', '2m/', 'm 2/', 'm2//'):
+    longest = node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None, frame_prefix='m/' * 100)
+    assert {s.params.get('frame_prefix') for s in longest if s.name in FRAME_NODES} == {'m/' * 100}  # 200
+    for bad in ('m2', '/m2/', '2m/', 'm 2/', 'm2//', 'nan', '-1', 'm/' * 101):  # 202 characters: over the bound
         with pytest.raises(GraphError, match=r"^--frame-prefix '.*': must be '' or names"):
             node_plan(SimConfig(task=SHORT_LINE), mode='lockstep', bag_dir=None, frame_prefix=bad)
 

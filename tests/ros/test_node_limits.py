@@ -248,7 +248,7 @@ CASES = [  # (package, executable, --ros-args, what the one line says)
         'plant',
         ['-p', 'frame_prefix:=m2'],
         "plant: frame_prefix='m2': must be '' or names (letters, digits, _; not starting with a digit) each "
-        'followed by /, e.g. m2/',
+        'followed by /, e.g. m2/, at most 200 characters',
     ),
 ]
 

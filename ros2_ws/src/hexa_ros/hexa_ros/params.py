@@ -328,12 +328,14 @@ class ParamSpec:
 #: frame_prefix: '' for one machine; m2/ for a second one in the same ROS domain, whose /tf would
 #: otherwise name the same frames. The nodes that stamp a frame id (cam, plant, evaluator,
 #: visualizer) take it; `hexa run --frame-prefix` sets it on all of them.
+FRAME_PREFIX_MAX = 200  # as a namespace (hexa_ros.topics.NAMESPACE_MAX): a frame id stays a short name
 FRAME_PREFIX = ParamSpec(
     'frame_prefix',
     '',
     "prefix of this machine's frame ids base, platform, tool ('' for one machine; m2/ for a second one in the domain)",
-    pattern=r'(?:[A-Za-z_][A-Za-z0-9_]*/)*',
-    pattern_rule="'' or names (letters, digits, _; not starting with a digit) each followed by /, e.g. m2/",
+    pattern=rf'(?=.{{0,{FRAME_PREFIX_MAX}}}$)(?:[A-Za-z_][A-Za-z0-9_]*/)*',
+    pattern_rule="'' or names (letters, digits, _; not starting with a digit) each followed by /, e.g. m2/, "
+    f'at most {FRAME_PREFIX_MAX} characters',
 )
 
 

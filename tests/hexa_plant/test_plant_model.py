@@ -8,8 +8,9 @@ from scipy.spatial.transform import Rotation
 from hexa_plant.actuator import AxisLimits, AxisModel
 from hexa_plant.config import load_machine
 from hexa_plant.errors import SOURCES, ErrorModel
+from hexa_plant.fkp import newton_fkp
 from hexa_plant.kinematics import ikp
-from hexa_plant.plant_model import METHOD_EXACT, METHOD_TRACK, Plant
+from hexa_plant.plant_model import METHOD_EXACT, METHOD_RECOVERED, METHOD_TRACK, Plant
 
 T_S = 0.001
 
@@ -201,3 +202,78 @@ def test_solve_start_leaves_the_first_tick_no_exact_solve_and_the_same_bits(mach
     assert calls == []
     for name in ('position_mm', 'R', 'method', 'residual_mm'):
         assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+
+
+def desynchronized(machine, lags=(0, 40, 80, 120, 160, 200), n=300):
+    """Leg lengths of a realtime plant whose axes lag by different numbers of ticks (1 mm per
+    tick): leg i at the trajectory's tick k - lags[i]. The poses they give are not on the
+    trajectory; the trajectory at the mean lag is 25 mm and more away."""
+    pos, R = trajectory(n)
+    nominal = ikp(machine, pos, R)
+    k = np.arange(n)
+    return nominal[np.maximum(k[:, None] - np.array(lags)[None, :], 0), np.arange(6)], pos, R
+
+
+@pytest.mark.parametrize(
+    'errors, tol_mm', [(ErrorModel.only('configuration'), 1e-9), (ErrorModel(), 1e-3)], ids=['newton', 'fkp-budget']
+)
+def test_track_follows_a_machine_off_the_path_as_the_exact_solver_does(machine, errors, tol_mm):
+    """Continuation from the rest pose: every row's pose is the exact solver's root (closest to
+    the pose before), with no exact solve along the way; with the FKP error source (one Newton
+    step per tick) within its quadratic remainder. Newton seeded from the path instead (what the
+    realtime plant did) lands millimetres off with that one step, or needs an exact recovery."""
+    from hexa_plant.fkp import exact_fkp
+
+    lengths, pos, R = desynchronized(machine)
+    plant = make(machine, errors)
+    plant.locate(lengths[:1], pos[:1], R[:1])  # the rest pose
+    got = plant.track(lengths[1:])
+    assert plant.fallbacks == 0 and (got.method == METHOD_TRACK).all()
+    path_seeded = newton_fkp(
+        plant.true_machine,
+        lengths[1:],
+        pos[np.maximum(np.arange(1, 300) - 100, 0)],
+        R[np.maximum(np.arange(1, 300) - 100, 0)],
+        tol_mm=-1.0,
+        max_iter=errors.fkp_iterations or 4,
+    )
+    for row in (99, 298):
+        root = exact_fkp(plant.true_machine, lengths[row + 1], got.position_mm[row - 1], got.R[row - 1])[0]
+        assert np.linalg.norm(got.position_mm[row] - root.position_mm) < tol_mm
+        assert np.abs(got.R[row] - root.R).max() < tol_mm / 100  # radians over the platform's ~0.1 m
+    if errors.fkp_iterations:
+        assert np.linalg.norm(path_seeded.position_mm[298] - root.position_mm) > 1.0
+
+
+def test_track_bridges_and_halves_a_long_step_and_recovers_exactly_at_the_end(machine, monkeypatch):
+    """A 300 mm move in one row: bridged through BRIDGE_MM leg steps, or (bridging off) halved
+    until Newton takes each step; with no halving left, the exact solver's root closest to the
+    pose before (a counted fallback)."""
+    from hexa_plant import plant_model
+    from hexa_plant.fkp import exact_fkp
+
+    lengths, pos, R = desynchronized(machine)
+    far = lengths[[0, -1]]
+    exact = exact_fkp(make(machine, ErrorModel.off()).true_machine, far[1], pos[-1], R[-1])[0]
+    results = {}
+    cases = (
+        ('bridged', plant_model.BRIDGE_MM, 0),
+        ('halved', np.inf, plant_model.TRACK_HALVINGS),
+        ('exact', np.inf, 0),
+    )
+    for name, bridge_mm, halvings in cases:
+        monkeypatch.setattr(plant_model, 'BRIDGE_MM', bridge_mm)
+        monkeypatch.setattr(plant_model, 'TRACK_HALVINGS', halvings)
+        plant = make(machine, ErrorModel.off())
+        plant.locate(far[:1], pos[:1], R[:1])
+        got = plant.track(far[1:])
+        results[name] = (plant.fallbacks, int(got.method[0]), np.linalg.norm(got.position_mm[0] - exact.position_mm))
+    assert results['bridged'][:2] == results['halved'][:2] == (0, METHOD_TRACK)
+    assert results['bridged'][2] < 1e-9 and results['halved'][2] < 1e-9
+    assert results['exact'] == (1, METHOD_RECOVERED, 0.0)  # the same root, msolve's own
+
+
+def test_track_continues_a_located_pose_only(machine):
+    plant = make(machine, ErrorModel.off())
+    with pytest.raises(RuntimeError, match='locate the first one'):
+        plant.track(desynchronized(machine)[0][:3])

@@ -495,11 +495,18 @@ def test_an_overloaded_realtime_graph_loses_no_sample(tmp_path):
     """The paper line at T_s 1 ms, one process per node: far more than two cores keep up with
     (most servo cycles are missed), yet every tick the plant stepped reaches the bag and the
     evaluator. With Fast DDS' default shared-memory port (512 samples) the recorder and the
-    evaluator lost up to a third of them here (project profile: 4096)."""
-    from hexa_eval.runner import SimConfig
+    evaluator lost up to a third of them here (project profile: 4096).
+
+    Late commands leave each leg at its own tick, up to 600 mm from the CAM's pose; each pose
+    is still the FKP of the lengths the plant sampled (within the FKP error source's one Newton
+    step), found by continuation with no exact recovery. Newton seeded from the CAM's path
+    gave poses up to 600 mm off it here, and the CI's run spent its 60 s of exact recoveries."""
+    from hexa_eval.runner import SimConfig, make_plant, path_seeds, prepare
+    from hexa_plant.kinematics import ikp, matrices_from_quaternions
 
     bag = tmp_path / 'bag'
-    result = run_graph(SimConfig(task='paper-line', T_p_s=0.010, T_s_s=0.001, order=3), mode='realtime', bag_dir=bag)
+    config = SimConfig(task='paper-line', T_p_s=0.010, T_s_s=0.001, order=3)
+    result = run_graph(config, mode='realtime', bag_dir=bag)
     final = json.loads(list(read_messages(bag, {'/hexa/status'}))[-1][2].data)
     n = final['n_ticks']  # the ticks the plant stepped
     counts = message_counts(bag)
@@ -507,6 +514,12 @@ def test_an_overloaded_realtime_graph_loses_no_sample(tmp_path):
     assert counts['/hexa/tool_pose'] == counts['/hexa/true_joint_states'] == n
     assert counts['/hexa/joint_states'] == n + 1  # + the start lengths
     assert len(result.ticks.t_s) == n and analyze_bag(bag).summary.to_dict() == result.summary.to_dict()
+    prep = prepare(config)
+    true_machine = make_plant(prep, path_seeds(prep)).true_machine
+    ticks = result.ticks
+    legs_mm = ikp(true_machine, ticks.position_mm, matrices_from_quaternions(ticks.quaternion))
+    assert np.abs(legs_mm - ticks.sampled_mm).max() < 0.05
+    assert final['fkp_fallbacks'] == 0 and final['msolve_calls'] <= 1  # the rest pose (or its cached answer)
 
 
 def test_hexa_analyze_prints_the_evaluators_numbers_and_rejects_a_non_bag(process_run, tmp_path):

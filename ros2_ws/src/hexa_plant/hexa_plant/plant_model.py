@@ -19,7 +19,8 @@ plus configuration errors drawn once). Each servo tick it
    assembly mode. Any other solver (hexa_plant.fkp.make_fkp_solver: 'newton', 'exact',
    'module.path:ClassName') gets the hexa_plant.fkp.FkpSolver protocol, one tick at a time:
    ``solve(true_machine, lengths_mm (6,), previous)`` with the previous tick's pose (the
-   start pose at the first tick).
+   start pose at the first tick). A realtime plant, whose late axes leave it off the CAM's
+   path, locates its rest pose and then follows the machine by continuation (``track``).
 
 ``move``/``locate`` take stacks of ticks and process them in order; ``step`` is one
 tick. Stack and tick give bit-identical numbers (same elementwise operations, same
@@ -49,6 +50,11 @@ NEVER_STOP = -1.0
 #: the previous tick's pose has jumped to another assembly mode (those are > 100 mm away).
 JUMP_MM = 5.0
 JUMP_RAD = 0.05
+#: Plant.track: the largest leg-length step between solved rows (the tool point moves about as
+#: much as the legs, and must stay within JUMP_MM of the pose before).
+BRIDGE_MM = JUMP_MM / 4
+#: Plant.track: how many times a step that Newton does not take is halved before the exact solver.
+TRACK_HALVINGS = 6
 
 #: Exact solves are ~1 s; studies start many runs from the same lengths (same start pose,
 #: same true machine per seed), so first-tick solutions are kept, keyed by the exact bytes.
@@ -114,6 +120,7 @@ class Plant:
         self._tracking = isinstance(self.fkp, TrackingSolver)  # the built-in: batched, seeded by the CAM
         self._start = (np.asarray(start_position_mm, dtype=float), np.asarray(start_R, dtype=float))
         self._pose = None  # previous located pose (position (3,), R (3, 3))
+        self._pose_mm = None  # its leg lengths (6,)
         self.fallbacks = 0
 
     # -- 1. axes, sensors, timing -------------------------------------------------------------
@@ -203,7 +210,52 @@ class Plant:
                 self._exact(self.true_machine, lengths[stop], self._pose, out, stop, METHOD_RECOVERED)
                 self._pose = (out.position_mm[stop].copy(), out.R[stop].copy())
             j = stop + 1
+        if m:
+            self._pose_mm = lengths[-1].copy()
         return out
+
+    def track(self, lengths_mm) -> Located:
+        """Tool poses for rows in order by continuation from the last located pose: for a machine
+        that is not on the CAM's path. In a realtime run late commands leave each leg at its own
+        tick, and the platform can be 100 mm and more from the CAM's pose of any instant: Newton
+        from there fails, and every failure cost an exact solve (~1 s). Here each row is solved by
+        Newton from the pose before it; a step of more than BRIDGE_MM in a leg goes through
+        interpolated lengths (solved, not returned); a step Newton does not take (unconverged, or
+        farther than JUMP_MM) is halved, up to TRACK_HALVINGS times, before the exact solver's root
+        closest to the pose before. The FKP error source's budget of Newton steps is per step.
+        The first pose comes from locate (a realtime plant's rest pose)."""
+        lengths = np.asarray(lengths_mm, dtype=float).reshape(-1, 6)
+        if not self._tracking:
+            return self._locate_with_plugin(lengths)
+        if self._pose is None:
+            raise RuntimeError('Plant.track continues from a located pose: locate the first one')
+        m = lengths.shape[0]
+        out = Located(np.empty((m, 3)), np.empty((m, 3, 3)), np.empty(m, dtype=np.int8), np.empty(m))
+        for j, target in enumerate(lengths):
+            start = self._pose_mm
+            n = max(1, int(np.ceil(np.max(np.abs(target - start)) / BRIDGE_MM)))
+            for step in range(1, n + 1):
+                out.residual_mm[j], out.method[j] = self._continue_to(start + (target - start) * (step / n))
+            out.position_mm[j], out.R[j] = self._pose
+        return out
+
+    def _continue_to(self, lengths, halvings: int = 0) -> tuple[float, int]:
+        """One continuation step from the pose before to ``lengths`` (6,); (residual, method)."""
+        p0, R0 = self._pose[0][None], self._pose[1][None]
+        res, ok = self._newton(lengths[None], p0, R0)
+        if ok[0] and not _far(res.position_mm, res.R, p0, R0)[0]:
+            residual, method = float(res.residual_mm[0]), METHOD_TRACK
+            self._pose = (res.position_mm[0].copy(), res.R[0].copy())
+        elif halvings < TRACK_HALVINGS:
+            self._continue_to((self._pose_mm + lengths) / 2, halvings + 1)
+            return self._continue_to(lengths, halvings + 1)
+        else:
+            self.fallbacks += 1
+            best = _exact_closest(self.true_machine, lengths, self._pose)
+            residual, method = float(best.residual_mm), METHOD_RECOVERED
+            self._pose = (best.position_mm.copy(), best.R.copy())
+        self._pose_mm = lengths.copy()
+        return residual, method
 
     def solve_start(self) -> None:
         """The exact solve the first tick needs (_first_pose: the nominal machine at the start
@@ -229,6 +281,8 @@ class Plant:
             out.method[j] = METHOD_RECOVERED if sol.fell_back else exact
             self.fallbacks += bool(sol.fell_back)
             self._pose = (p, R)
+        if m:
+            self._pose_mm = lengths[-1].copy()
         return out
 
     def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):

@@ -18,9 +18,10 @@ ahead) on /hexa/status; its T_s timer (phase PLANT_PHASE of the cycle; the servo
 SERVO_PHASE) then steps tick (now - t0) // T_s with the latest command of each axis, whatever
 its stamp (asynchronous axes are real). Missed cycles, per axis: ticks stepped without that
 axis' command for the tick (late or absent) plus ticks the plant's own timer skipped. They
-go out with 'done' after the last tick of the set-point table. Tool poses are solved on a worker thread, so
-an FKP recovery never
-stalls the T_s loop, and the rest pose is solved exactly before the start.
+go out with 'done' after the last tick of the set-point table. Tool poses are solved on a
+worker thread, so an FKP recovery never stalls the T_s loop: the rest pose exactly before the
+start, then by continuation from it (Plant.track), since late commands put the machine far
+from the CAM's path that seeds a lock-step tick.
 
 Start-up: before it reports ready (tick 0, or t0 in realtime) the plant does the work a first
 tick would otherwise stall on, on a start-up thread while its status timer keeps reporting
@@ -70,7 +71,7 @@ from hexa_plant.exceptions import FkpError
 from hexa_plant.fkp import make_fkp_solver
 from hexa_plant.fkp_exact import MsolveBudget, charged_to
 from hexa_plant.kinematics import quaternions_from_matrices
-from hexa_plant.plant_model import JUMP_MM, Plant, command_interface_of
+from hexa_plant.plant_model import Plant, command_interface_of
 from hexa_plant.seeds import PathSeeds
 from hexa_ros import conversions, qos, topics, wire
 from hexa_ros.exceptions import ParameterError
@@ -93,9 +94,6 @@ from hexa_ros.timers import create_timer
 STATUS_PERIOD_S = 0.25
 STARTUP_KERNELS = 'start-up: loading or compiling the numba kernels'
 STARTUP_EXACT = 'start-up: exact FKP of the start pose'
-# Realtime FKP continuation: largest leg-length step between solved rows (JUMP_MM is the
-# plant core's continuity limit on the pose; legs move about as much as the tool point).
-BRIDGE_MM = JUMP_MM / 4
 # Realtime: how long the FKP thread may work through its backlog after the last tick without a batch out.
 FKP_BACKLOG_LIMIT_S = 60.0
 END = 'end'
@@ -220,7 +218,6 @@ class PlantNode(Node):
         self._timed_from = self._timed_to = None  # wall clock of the timed ticks
         self.finishing = False  # last tick stepped, poses may be pending
         self.ended_by = None  # the servos that ended the run before the others (a controller abort)
-        self._last_lengths = None  # realtime: lengths of the last solved row
         self._cmd_subs = [self._command_subscription(i, control) for i in topics.AXES]
         self.create_subscription(JointTrajectory, topics.SETPOINTS, self._on_table, qos.TABLE)
         self.create_subscription(Path, topics.NOMINAL_PATH, self._on_path, qos.TABLE)
@@ -307,8 +304,6 @@ class PlantNode(Node):
             fkp=self.fkp,
         )
         if self.realtime:
-            self._last_lengths = np.array(self._initial_lengths, dtype=float)
-            self._last_command_tick = 0
             self._fkp_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='hexa_fkp')
         # The first pose needs the exact solver (~1 s of msolve): on the start-up thread, after the
         # kernels. Realtime solves the rest pose; lock-step its first tick's exact solve, like hexa sim.
@@ -366,9 +361,9 @@ class PlantNode(Node):
         t_s = tick_time_s(ks // self.N, ks % self.N, self.p['T_p_s'], self.p['T_s_s'])
         return self.path_seeds.at(seconds_to_ns(t_s))
 
-    def _move(self, k: int, pos, vel, commanded_tick: int | None = None) -> None:
+    def _move(self, k: int, pos, vel) -> None:
         """Axes and sensors for tick k, then what the observers read (_observe)."""
-        self._observe(k, self._move_axes(k, pos, vel), commanded_tick)
+        self._observe(k, self._move_axes(k, pos, vel))
 
     def _move_axes(self, k: int, pos, vel):
         """Axes and sensors for tick k; publishes the measurement (the servos' input)."""
@@ -376,11 +371,11 @@ class PlantNode(Node):
         self._pub_js.publish(self._write_measured.write(self.grid.stamp_ns(k), motion.measured_mm[0].tolist()))
         return motion
 
-    def _observe(self, k: int, motion, commanded_tick: int | None = None) -> None:
+    def _observe(self, k: int, motion) -> None:
         """True lengths for tick k; the pose follows per block or per tick (observers only)."""
         true = motion.sampled_mm[0].tolist() + motion.actual_mm[0].tolist()
         self._pub_true.publish(self._write_true.write(self.grid.stamp_ns(k), true))
-        self._pending.append((k, motion.sampled_mm[0], k if commanded_tick is None else commanded_tick))
+        self._pending.append((k, motion.sampled_mm[0]))
         self.n_stepped += 1
         if self.n_stepped == self.N + 1:
             # the tick rate is timed from here: the first block holds start-up (the exact first pose)
@@ -400,41 +395,17 @@ class PlantNode(Node):
             self._publish_poses(pending)
 
     def _publish_poses(self, pending) -> None:
-        ks = [k for k, _, _ in pending]
-        lengths = np.array([s for _, s, _ in pending])
+        ks = [k for k, _ in pending]
+        lengths = np.array([s for _, s in pending])
         with charged_to(self.msolve_budget):  # an exact recovery: on the run's one budget
-            if self.realtime:
-                position, R = self._track(lengths, [c for _, _, c in pending])
-            else:
-                located = self.core.locate(lengths, *self._seed(ks))
-                position, R = located.position_mm, located.R
+            # realtime: late commands leave the machine off the CAM's path, so it is followed by
+            # continuation from its rest pose (Plant.track), not seeded from the path
+            located = self.core.track(lengths) if self.realtime else self.core.locate(lengths, *self._seed(ks))
+        position, R = located.position_mm, located.R
         self.progress.touch()  # an FKP backlog shrinking is progress (watchdog)
         q = quaternions_from_matrices(R)
         for j, k in enumerate(ks):
             self._pub_pose.publish(wire.pose_stamped(self.grid.stamp_ns(k), position[j], q[j], self.base_frame))
-
-    def _track(self, lengths, command_ticks):
-        """Realtime poses of one batch, in one stacked Newton call.
-
-        A machine that late commands have left behind is not at the path's pose of its own
-        tick but about at the pose of the ticks its commands were for: that is its seed. After
-        a stall the axes jump to a command many ticks on, which the plant core would take for
-        another assembly mode and re-solve exactly (~1 s); interpolated leg lengths in between
-        (solved, not published) keep every step within the core's continuity check."""
-        rows, ticks, real = [], [], []
-        prev_l, prev_t = self._last_lengths, self._last_command_tick
-        for target, tick in zip(lengths, command_ticks):
-            n = max(1, int(np.ceil(np.max(np.abs(target - prev_l)) / BRIDGE_MM)))
-            for m in range(1, n):
-                rows.append(prev_l + (target - prev_l) * (m / n))
-                ticks.append(int(round(prev_t + (tick - prev_t) * m / n)))
-            real.append(len(rows))
-            rows.append(target)
-            ticks.append(tick)
-            prev_l, prev_t = target, tick
-        located = self.core.locate(np.array(rows), *self._seed(np.maximum(np.array(ticks), 0)))
-        self._last_lengths, self._last_command_tick = prev_l, prev_t
-        return located.position_mm[real], located.R[real]
 
     def _step(self, k: int) -> None:
         cmds = self.inbox.pop(k)
@@ -473,10 +444,9 @@ class PlantNode(Node):
             self._finish()
             return
         self.skipped += k - last
-        pos, vel, command_ticks = np.empty(6), np.empty(6), []
+        pos, vel = np.empty(6), np.empty(6)
         for i in topics.AXES:
             got = self.latest[i]
-            command_ticks.append(0 if got is None or got[1] in (END, ABORTED) else got[0])
             # an axis that has not answered yet, or ended, holds the table's start / its last command
             value = None if got is None else got[1]
             if got is None or got[0] != k:
@@ -485,8 +455,7 @@ class PlantNode(Node):
                 value = self._held.get(i, (self._initial_lengths[i - 1], 0.0))
             self._held[i] = value
             pos[i - 1], vel[i - 1] = value
-        # where the machine is: about the path's pose at the ticks its commands were for
-        self._move(k, pos, vel, commanded_tick=int(round(sum(command_ticks) / len(command_ticks))))
+        self._move(k, pos, vel)
         self.progress.touch()
 
     def _finish(self) -> None:

@@ -113,6 +113,54 @@ def test_a_node_whose_launcher_is_killed_stops_itself(tmp_path):
             os.kill(node_pid, signal.SIGKILL)
 
 
+FAILING_NODE = """
+import os, rclpy.node
+from hexa_plant.exceptions import FkpError
+from hexa_ros import runtime
+
+class Failing(rclpy.node.Node):
+    PARAMS = []
+
+    def __init__(self):
+        super().__init__('failing')
+        self.ticks = 0
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        self.ticks += 1
+        if self.ticks == 5:
+            raise FkpError("fkp: msolve: the run's budget of 60 s of exact solves is spent (61 calls)")
+
+    def on_stop(self, executor):
+        open(os.environ['STOPPED_FILE'], 'w').write(f'stopped after {self.ticks} ticks')
+
+raise SystemExit(runtime.node_main(Failing, ['failing']))
+"""
+
+
+@pytest.mark.parametrize('kind', runtime.EXECUTORS)
+def test_a_hexa_error_during_the_run_is_one_line_naming_the_node(tmp_path, kind):
+    """What the plant printed when the CI's run spent its msolve budget was a traceback; it is
+    one line naming the node, exit 1, and the node still stops as on Ctrl-C (on_stop runs)."""
+    stopped = tmp_path / 'stopped'
+    env = {
+        **os.environ,
+        'STOPPED_FILE': str(stopped),
+        'ROS_DOMAIN_ID': str(fresh_domain_id()),
+        runtime.EXECUTOR_ENV: kind,
+    }
+    done = subprocess.run([sys.executable, '-c', FAILING_NODE], env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == runtime.EXIT_RUN_FAILED and 'Traceback' not in done.stderr
+    lines = done.stderr.splitlines()
+    assert lines[-1] == "failing: fkp: msolve: the run's budget of 60 s of exact solves is spent (61 calls)"
+    if kind == 'events':  # rclpy's C++ events executor logs the callback's exception itself first
+        assert lines[0].startswith('[FATAL]') and "Exception in 'timers' callback: fkp: msolve" in lines[0]
+    else:
+        assert len(lines) == 1
+    ticks = int(stopped.read_text().removeprefix('stopped after ').removesuffix(' ticks'))
+    assert ticks >= 5  # the multi-threaded executor may have started the next tick
+
+
 def test_without_a_launcher_pid_a_node_never_counts_its_parent_gone():
     assert runtime.parent_gone({})() is False
     assert runtime.parent_gone({runtime.PARENT_ENV: 'abc'})() is False

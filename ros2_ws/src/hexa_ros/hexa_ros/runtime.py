@@ -27,11 +27,13 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from hexa_common.exceptions import HexaError
 from hexa_ros.env import apply_loopback_defaults
 from hexa_ros.exceptions import ParameterError
 
 SPIN_SLICE_S = 0.05
 EXIT_BAD_PARAMETER = 2
+EXIT_RUN_FAILED = 1  # a run that could not go on (a HexaError in a callback): one line
 EXECUTOR_ENV = 'HEXA_EXECUTOR'
 EXECUTORS = ('events', 'single', 'multi')
 MULTI_THREADS = 2
@@ -178,7 +180,9 @@ def wants_help(argv: list[str]) -> bool:
 def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> int:
     """Entry point body of one node process: loopback env, scheduling, init, spin until signalled.
 
-    factory(context=...) builds the node; ParameterError becomes one line on stderr (exit 2).
+    factory(context=...) builds the node; ParameterError becomes one line on stderr (exit 2), and
+    so does a HexaError a callback raises during the run, naming the node (exit 1): the message
+    says what went wrong, as the CLI's does, where a traceback would bury it.
     --help prints the node's parameters (factory.PARAMS) and exits 0 without starting rclpy.
     """
     argv = sys.argv if argv is None else argv
@@ -206,7 +210,13 @@ def node_main(factory: Callable[..., object], argv: list[str] | None = None) -> 
             return EXIT_BAD_PARAMETER
         executor.add_node(node)
         gone = parent_gone()
-        spin_until(executor, gone, stop)
+        try:
+            spin_until(executor, gone, stop)
+        except HexaError as exc:  # a run that cannot go on (the msolve budget spent, ...): one line
+            text = exc.one_line()
+            name = node.get_name()
+            print(text if text.startswith(f'{name}: ') else f'{name}: {text}', file=sys.stderr)
+            return EXIT_RUN_FAILED
         if gone():
             print(f'{node.get_name()}: its launcher (pid {os.environ[PARENT_ENV]}) is gone; stopping', file=sys.stderr)
     finally:

@@ -226,7 +226,9 @@ def _stop(procs: dict) -> None:
 def test_a_servo_that_dies_mid_run_is_an_error_and_so_is_the_stall_it_causes(probe_domain, tmp_path):
     """The graph started as `ros2 launch` would (the plan's nodes and parameter files, no hexa
     launcher to end the run): servo_3 is stopped by PID mid-run; the evaluator says ERROR, that
-    it left the graph, and, once the plant's watchdog (1 s here) calls it, the stall."""
+    it left the graph, and, once the plant's watchdog (1 s here) calls it, the stall. Which comes
+    first is the machine's: loaded, the watchdog fired before DDS had told the evaluator that the
+    servo's participant was gone."""
     probe, domain = probe_domain
     config = SimConfig(task=SHORT_LINE, feed_m_min=1.0)  # ~1,200 ticks: seconds of run to stop it in
     specs = node_plan(config, mode='lockstep', bag_dir=None)
@@ -240,10 +242,11 @@ def test_a_servo_that_dies_mid_run_is_an_error_and_so_is_the_stall_it_causes(pro
         procs['servo_3'].send_signal(signal.SIGTERM)
         dead = probe.wait(lambda p: next((d for d in p.diagnostics if d[1] == ERROR), None), 20.0)
         assert dead is not None, [d[2] for d in probe.diagnostics[-3:]]
-        assert 'servo_3 left the graph during the run' in dead[2]
-        stalled = probe.wait(lambda p: next((d for d in p.diagnostics if 'stalled at tick' in d[2]), None), 20.0)
-        assert stalled is not None and stalled[1] == ERROR, [d[2] for d in probe.diagnostics[-3:]]
-        assert 'waiting for servo_3' in stalled[2] and 'servo_3 left the graph' in stalled[2]
+        left, stall = 'servo_3 left the graph during the run', 'waiting for servo_3'
+        assert left in dead[2] or ('stalled at tick' in dead[2] and stall in dead[2]), dead[2]
+        both = probe.wait(lambda p: next((d for d in p.diagnostics if left in d[2] and stall in d[2]), None), 20.0)
+        assert both is not None and both[1] == ERROR, [d[2] for d in probe.diagnostics[-3:]]
+        stalled = both
         assert stalled[3]['ticks_evaluated'] >= 200  # the running metrics go on
         assert all(d[1] == OK or 'out of tolerance' in d[2] for d in probe.diagnostics if d[0] < dead[0] - 10**9)
     finally:

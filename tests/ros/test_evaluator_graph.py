@@ -223,14 +223,22 @@ def _stop(procs: dict) -> None:
             p.wait()
 
 
+# a participant whose goodbye was lost is dropped when its lease ends (Fast DDS' default 20 s), + margin
+LEASE_S = 40.0
+
+
 def test_a_servo_that_dies_mid_run_is_an_error_and_so_is_the_stall_it_causes(probe_domain, tmp_path):
     """The graph started as `ros2 launch` would (the plan's nodes and parameter files, no hexa
     launcher to end the run): servo_3 is stopped by PID mid-run; the evaluator says ERROR, that
     it left the graph, and, once the plant's watchdog (1 s here) calls it, the stall. Which comes
     first is the machine's: loaded, the watchdog fired before DDS had told the evaluator that the
-    servo's participant was gone."""
+    servo's participant was gone. That takes ~1 s (the servo exits in 0.3 s and says goodbye);
+    when the goodbye is lost, the participant's lease (Fast DDS: 20 s) ends it: once in a loaded
+    suite the evaluator had not heard 20 s after the stall."""
     probe, domain = probe_domain
-    config = SimConfig(task=SHORT_LINE, feed_m_min=1.0)  # ~1,200 ticks: seconds of run to stop it in
+    # ~4,800 ticks, ~10 s of run: the probe hears 200 errors ~8 s after start-up, and at 1 m/min
+    # (~2.6 s of run) a loaded machine's late discovery put that after the end
+    config = SimConfig(task=SHORT_LINE, feed_m_min=0.25)
     specs = node_plan(config, mode='lockstep', bag_dir=None)
     plant = next(s for s in specs if s.name == 'plant')
     plant.params['watchdog_s'] = 1.0
@@ -239,16 +247,24 @@ def test_a_servo_that_dies_mid_run_is_an_error_and_so_is_the_stall_it_causes(pro
     procs = _start(specs, files, run_environment(domain_id=domain), tmp_path / 'logs')
     try:
         assert probe.wait(lambda p: len(p.errors) >= 200, 180.0), 'the run did not get going'
+        with probe.lock:
+            before = list(probe.diagnostics)
+        assert not any(d[2].startswith('run summary') for d in before), 'the probe heard the run after it'
         procs['servo_3'].send_signal(signal.SIGTERM)
-        dead = probe.wait(lambda p: next((d for d in p.diagnostics if d[1] == ERROR), None), 20.0)
-        assert dead is not None, [d[2] for d in probe.diagnostics[-3:]]
         left, stall = 'servo_3 left the graph during the run', 'waiting for servo_3'
+
+        def since_kill(match):  # the first diagnostic after the kill that matches
+            return lambda p: next((d for d in p.diagnostics[len(before) :] if match(d)), None)
+
+        dead = probe.wait(since_kill(lambda d: d[1] == ERROR), 20.0)
+        assert dead is not None, [d[2] for d in probe.diagnostics[-3:]]
         assert left in dead[2] or ('stalled at tick' in dead[2] and stall in dead[2]), dead[2]
-        both = probe.wait(lambda p: next((d for d in p.diagnostics if left in d[2] and stall in d[2]), None), 20.0)
-        assert both is not None and both[1] == ERROR, [d[2] for d in probe.diagnostics[-3:]]
-        stalled = both
+        stalled = probe.wait(since_kill(lambda d: left in d[2] and stall in d[2]), LEASE_S)
+        assert stalled is not None and stalled[1] == ERROR, [d[2] for d in probe.diagnostics[-3:]]
         assert stalled[3]['ticks_evaluated'] >= 200  # the running metrics go on
-        assert all(d[1] == OK or 'out of tolerance' in d[2] for d in probe.diagnostics if d[0] < dead[0] - 10**9)
+        # before the kill no node was called gone (a stall at tick 0 is the 1 s watchdog's, on start-up)
+        assert before and not any('left the graph' in d[2] for d in before)
+        assert all(d[1] == OK or 'out of tolerance' in d[2] or 'stalled at tick 0:' in d[2] for d in before)
     finally:
         _stop(procs)
     assert not any(p.poll() is None for p in procs.values())

@@ -120,7 +120,7 @@ class Plant:
         self._tracking = isinstance(self.fkp, TrackingSolver)  # the built-in: batched, seeded by the CAM
         self._start = (np.asarray(start_position_mm, dtype=float), np.asarray(start_R, dtype=float))
         self._pose = None  # previous located pose (position (3,), R (3, 3))
-        self._pose_mm = None  # its leg lengths (6,)
+        self._pose_mm = None  # its leg lengths (6,): where track continues from (built-in solver)
         self.fallbacks = 0
 
     # -- 1. axes, sensors, timing -------------------------------------------------------------
@@ -281,8 +281,6 @@ class Plant:
             out.method[j] = METHOD_RECOVERED if sol.fell_back else exact
             self.fallbacks += bool(sol.fell_back)
             self._pose = (p, R)
-        if m:
-            self._pose_mm = lengths[-1].copy()
         return out
 
     def step(self, command_position_mm, command_velocity_mm_s, seed_position_mm, seed_R):

@@ -10,6 +10,7 @@ what it was given the way the work would start (prepare) and then stops with ``R
 import dataclasses
 import json
 import math
+import re
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -280,6 +281,20 @@ def test_run_checks_its_bag_replacements_and_mode_before_the_graph_starts(capsys
     argv = ['run', 'paper-line', f'--bag={bag}', f'--mode={mode}'] + [f'--replace={r}' for r in replace]
     code, err = assert_clean(capsys, argv)
     assert code == 2  # none of these bags can be written
+
+
+FRAME_PREFIXES = ['', 'm2/', 'cell_1/m2/', 'm2', '/m2/', '2m/', 'm 2/', 'm2//', 'x\x00y/', 'm/' * 100, 'm/' * 101]
+
+
+@FAST
+@given(st.one_of(st.sampled_from(FRAME_PREFIXES), VALUES))
+def test_run_checks_its_frame_prefix_before_the_graph_starts(capsys, no_work, prefix):
+    code, err = assert_clean(capsys, ['run', 'paper-line', f'--frame-prefix={prefix}'])
+    # names each followed by /, as tf2 frame prefixes are written, and at most 200 characters
+    valid = re.fullmatch(r'(?:[A-Za-z_]\w*/)*', prefix, re.ASCII) is not None and len(prefix) <= 200
+    assert code == (0 if valid else 2), (prefix, err)
+    if not valid:
+        assert err.startswith(f'--frame-prefix {prefix!r}: must be '), err
 
 
 @FAST
